@@ -1,0 +1,36 @@
+//! Errors of the core. Every message names the field (dotted path), the value and what is
+//! allowed, so that Python and the CLI can show it to the user as it is.
+
+use thiserror::Error;
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModelError {
+    #[error("{key} = {value} is out of range: allowed {allowed}")]
+    OutOfRange { key: String, value: f64, allowed: String },
+
+    #[error("{key} = {value} is not a finite number")]
+    NotFinite { key: String, value: f64 },
+
+    #[error("{key}: {message}")]
+    Invalid { key: String, message: String },
+
+    #[error("unknown parameter '{key}'{hint}")]
+    UnknownKey { key: String, hint: String },
+
+    #[error("cannot parse {file}: {message}")]
+    Parse { file: String, message: String },
+
+    #[error("cannot read {path}: {message}")]
+    Io { path: String, message: String },
+
+    #[error("{path}: content hash mismatch (model file says sha256 {expected}, file has {actual}); regenerate the file or update the hash")]
+    HashMismatch { path: String, expected: String, actual: String },
+}
+
+impl ModelError {
+    pub fn invalid(key: impl Into<String>, message: impl Into<String>) -> Self {
+        ModelError::Invalid { key: key.into(), message: message.into() }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, ModelError>;

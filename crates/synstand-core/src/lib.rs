@@ -1,0 +1,32 @@
+//! synstand-core: the sit-to-stand neuro-musculoskeletal model of PAPER.md in pure Rust.
+//!
+//! Stages, as in the paper's block diagram (Fig. 1): [`skeletal`] (eq. 1), [`passive`]
+//! (eq. 2), [`chair`], [`muscle`] (eqs. 3–8), [`synergy`] (eqs. 9–12, 16), [`postural`]
+//! (eqs. 13–14), [`impedance`] (our addition), assembled by [`forward`] and integrated by
+//! [`integrator`] (RK4); [`inverse`] is the other direction; [`outcome`] classifies a run.
+
+pub mod chair;
+pub mod error;
+pub mod forward;
+pub mod impedance;
+pub mod integrator;
+pub mod inverse;
+pub mod load;
+pub mod model;
+pub mod muscle;
+pub mod outcome;
+pub mod passive;
+pub mod postural;
+pub mod reference;
+pub mod sim;
+pub mod skeletal;
+pub mod synergy;
+
+pub use error::{ModelError, Result};
+pub use forward::Engine;
+pub use model::Model;
+pub use outcome::{Label, Outcome, Strategy};
+pub use sim::{simulate, SimResult, Trajectory};
+
+/// Engine version, part of every sweep point's run id.
+pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");

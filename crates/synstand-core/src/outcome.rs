@@ -1,0 +1,293 @@
+//! Outcome of a run: label, strategy and metrics, in exactly the order of MODEL.md
+//! "Success criteria" (PAPER.md §6, Section III-A / IV-C of the paper).
+
+use crate::model::{LiftOff, OutcomeCriteria, JOINT_NAMES};
+use crate::skeletal::{Vec2, Vec4};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Label {
+    StoodUp,
+    FellForward,
+    FellBackward,
+    UnableToLift,
+    Diverged,
+}
+
+impl Label {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Label::StoodUp => "stood_up",
+            Label::FellForward => "fell_forward",
+            Label::FellBackward => "fell_backward",
+            Label::UnableToLift => "unable_to_lift",
+            Label::Diverged => "diverged",
+        }
+    }
+    pub const ALL: [Label; 5] = [Label::StoodUp, Label::FellForward, Label::FellBackward, Label::UnableToLift, Label::Diverged];
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    /// Lifts off while the CoM is still behind the support area.
+    Momentum,
+    /// Lifts off only once the CoM is over the support area.
+    Stabilisation,
+    None,
+}
+
+impl Strategy {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Strategy::Momentum => "momentum",
+            Strategy::Stabilisation => "stabilisation",
+            Strategy::None => "none",
+        }
+    }
+}
+
+/// One recorded sample, as the tracker sees it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Sample {
+    pub t: f64,
+    pub com: Vec2,
+    pub hip_y: f64,
+    pub chair_fy: f64,
+    pub torque_muscle: Vec4,
+    pub torque_postural: Vec4,
+    pub torque_impedance: Vec4,
+    /// Σ_i m_i² at this sample.
+    pub activation_sq_sum: f64,
+    pub postural_clipped: bool,
+}
+
+/// Named scalar metrics (NaN where an event did not happen).
+pub const METRIC_NAMES: [&str; 30] = [
+    "seat_off_time_s",
+    "lift_off_time_s",
+    "com_x_at_seat_off_m",
+    "com_x_at_lift_off_m",
+    "time_com_reaches_eta_s",
+    "success_time_s",
+    "com_x_at_success_m",
+    "max_com_height_m",
+    "final_com_x_m",
+    "final_com_y_m",
+    "peak_torque_muscle_ankle_nm",
+    "peak_torque_muscle_knee_nm",
+    "peak_torque_muscle_hip_nm",
+    "peak_torque_muscle_trunk_nm",
+    "peak_torque_postural_ankle_nm",
+    "peak_torque_postural_knee_nm",
+    "peak_torque_postural_hip_nm",
+    "peak_torque_postural_trunk_nm",
+    "peak_torque_impedance_ankle_nm",
+    "peak_torque_impedance_knee_nm",
+    "peak_torque_impedance_hip_nm",
+    "peak_torque_impedance_trunk_nm",
+    "feedback_torque_share",
+    "postural_torque_share",
+    "impedance_torque_share",
+    "muscle_effort_s",
+    "postural_saturation_share",
+    "fall_time_s",
+    "exit_time_s",
+    "end_time_s",
+];
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub label: Label,
+    pub strategy: Strategy,
+    /// After success, the body stayed over the feet and above the collapse height to the end.
+    pub stays_up: bool,
+    /// "forward", "backward", "down" (collapse) or "" (no later fall).
+    pub fall_direction: &'static str,
+    pub metrics: [f64; 30],
+}
+
+impl Outcome {
+    pub fn metric(&self, name: &str) -> Option<f64> {
+        METRIC_NAMES.iter().position(|n| *n == name).map(|i| self.metrics[i])
+    }
+}
+
+/// Follows a run sample by sample and classifies it.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    c: OutcomeCriteria,
+    chair_height_m: f64,
+    had_contact: bool,
+    seat_off: Option<(f64, f64)>,
+    lift_off: Option<(f64, f64)>,
+    eta_time: Option<f64>,
+    success: Option<(f64, f64)>,
+    exit: Option<(f64, Label)>,
+    later_fall: Option<(f64, &'static str)>,
+    was_inside: bool,
+    diverged: bool,
+    max_com_y: f64,
+    last: Sample,
+    dt_sum: f64,
+    peak: [[f64; 4]; 3],
+    abs_sum: [f64; 3],
+    effort: f64,
+    clipped_time: f64,
+    prev_t: Option<f64>,
+}
+
+impl Tracker {
+    pub fn new(c: OutcomeCriteria, chair_height_m: f64) -> Self {
+        Tracker {
+            c,
+            chair_height_m,
+            had_contact: false,
+            seat_off: None,
+            lift_off: None,
+            eta_time: None,
+            success: None,
+            exit: None,
+            later_fall: None,
+            was_inside: false,
+            diverged: false,
+            max_com_y: f64::NEG_INFINITY,
+            last: Sample::default(),
+            dt_sum: 0.0,
+            peak: [[0.0; 4]; 3],
+            abs_sum: [0.0; 3],
+            effort: 0.0,
+            clipped_time: 0.0,
+            prev_t: None,
+        }
+    }
+
+    fn inside(&self, x: f64) -> bool {
+        x >= self.c.support_x_min_m && x <= self.c.support_x_max_m
+    }
+
+    pub fn push(&mut self, s: &Sample) {
+        let first = self.prev_t.is_none();
+        let dt = self.prev_t.map_or(0.0, |p| s.t - p);
+        self.prev_t = Some(s.t);
+        let (x, y) = (s.com.x, s.com.y);
+        let inside = self.inside(x);
+
+        // Seat-off: the chair force reaches zero (after contact, or at once if never seated).
+        if self.seat_off.is_none() {
+            if s.chair_fy > 0.0 {
+                self.had_contact = true;
+            } else if self.had_contact || first {
+                self.seat_off = Some((s.t, x));
+            }
+        }
+        if self.lift_off.is_none() {
+            let lifted = match self.c.lift_off {
+                LiftOff::SeatOff => self.seat_off.is_some(),
+                LiftOff::HipClearance => s.hip_y >= self.chair_height_m + self.c.hip_clearance_m,
+            };
+            if lifted {
+                self.lift_off = Some((s.t, x));
+            }
+        }
+        if self.eta_time.is_none() && y >= self.c.height_threshold_m {
+            self.eta_time = Some(s.t);
+        }
+        if self.success.is_none() && y >= self.c.height_threshold_m && inside {
+            self.success = Some((s.t, x));
+        } else if self.success.is_some() && self.later_fall.is_none() {
+            if !inside {
+                self.later_fall = Some((s.t, if x > self.c.support_x_max_m { "forward" } else { "backward" }));
+            } else if y < self.c.collapse_height_m {
+                self.later_fall = Some((s.t, "down"));
+            }
+        }
+        // A fall without success: after seat-off the CoM crosses out of the support area.
+        if self.success.is_none() && self.exit.is_none() && self.seat_off.is_some() && self.was_inside && !inside {
+            let dir = if x > self.c.support_x_max_m { Label::FellForward } else { Label::FellBackward };
+            self.exit = Some((s.t, dir));
+        }
+        self.was_inside = inside;
+        self.max_com_y = self.max_com_y.max(y);
+
+        for (k, tau) in [s.torque_muscle, s.torque_postural, s.torque_impedance].iter().enumerate() {
+            for j in 0..4 {
+                self.peak[k][j] = self.peak[k][j].max(tau[j].abs());
+                self.abs_sum[k] += tau[j].abs() * dt;
+            }
+        }
+        self.effort += s.activation_sq_sum * dt;
+        if s.postural_clipped {
+            self.clipped_time += dt;
+        }
+        self.dt_sum += dt;
+        self.last = *s;
+    }
+
+    pub fn mark_diverged(&mut self) {
+        self.diverged = true;
+    }
+
+    /// Label and stays_up can no longer change.
+    pub fn settled(&self) -> bool {
+        self.diverged || self.exit.is_some() || self.later_fall.is_some()
+    }
+
+    pub fn label(&self) -> Label {
+        if self.diverged {
+            Label::Diverged
+        } else if self.success.is_some() {
+            Label::StoodUp
+        } else if let Some((_, l)) = self.exit {
+            l
+        } else {
+            Label::UnableToLift
+        }
+    }
+
+    pub fn finish(&self) -> Outcome {
+        let label = self.label();
+        let strategy = match (label, self.lift_off) {
+            (Label::StoodUp, Some((_, x))) => {
+                if x < self.c.strategy_threshold_x_m {
+                    Strategy::Momentum
+                } else {
+                    Strategy::Stabilisation
+                }
+            }
+            _ => Strategy::None,
+        };
+        let nan = f64::NAN;
+        let mut m = [nan; 30];
+        m[0] = self.seat_off.map_or(nan, |v| v.0);
+        m[1] = self.lift_off.map_or(nan, |v| v.0);
+        m[2] = self.seat_off.map_or(nan, |v| v.1);
+        m[3] = self.lift_off.map_or(nan, |v| v.1);
+        m[4] = self.eta_time.unwrap_or(nan);
+        m[5] = self.success.map_or(nan, |v| v.0);
+        m[6] = self.success.map_or(nan, |v| v.1);
+        m[7] = self.max_com_y;
+        m[8] = self.last.com.x;
+        m[9] = self.last.com.y;
+        for k in 0..3 {
+            for j in 0..JOINT_NAMES.len() {
+                m[10 + 4 * k + j] = self.peak[k][j];
+            }
+        }
+        let total: f64 = self.abs_sum.iter().sum();
+        let share = |v: f64| if total > 0.0 { v / total } else { 0.0 };
+        m[22] = share(self.abs_sum[1] + self.abs_sum[2]);
+        m[23] = share(self.abs_sum[1]);
+        m[24] = share(self.abs_sum[2]);
+        m[25] = self.effort;
+        m[26] = if self.dt_sum > 0.0 { self.clipped_time / self.dt_sum } else { 0.0 };
+        m[27] = self.later_fall.map_or(nan, |v| v.0);
+        m[28] = self.exit.map_or(nan, |v| v.0);
+        m[29] = self.last.t;
+        Outcome {
+            label,
+            strategy,
+            stays_up: label == Label::StoodUp && self.later_fall.is_none(),
+            fall_direction: self.later_fall.map_or("", |v| v.1),
+            metrics: m,
+        }
+    }
+}

@@ -1,0 +1,33 @@
+//! Joint resistance D(θ, θ̇), PAPER.md eq. (2) (form and values: MODEL.md "Joint resistance").
+//! D sits on the left of eq. (1): the torque it applies to the joints is −D.
+
+use crate::model::Resistance;
+use crate::skeletal::Vec4;
+
+/// D for all four joints.
+/// Ankle, knee, hip: D_k = k [e^{a(θ_k − θ_hi,k)} − e^{a(θ_lo,k − θ_k)}] + b_k θ̇_k.
+/// Trunk: the same soft limits, and damping b_4 (θ̇_4 ∓ ε) only outside the dead band |θ̇_4| ≤ ε.
+pub fn joint_resistance(r: &Resistance, q: &Vec4, qd: &Vec4) -> Vec4 {
+    let lo = r.range_lo_rad.arr();
+    let hi = r.range_hi_rad.arr();
+    let b = r.damping_nms_per_rad.arr();
+    let (k, a) = (r.limit_stiffness_nm, r.limit_exponent_per_rad);
+    let mut d = Vec4::zeros();
+    for j in 0..4 {
+        let limits = k * ((a * (q[j] - hi[j])).exp() - (a * (lo[j] - q[j])).exp());
+        let damping = if j < 3 {
+            b[j] * qd[j]
+        } else {
+            let eps = r.trunk_dead_band_radps;
+            if qd[j] > eps {
+                b[j] * (qd[j] - eps)
+            } else if qd[j] < -eps {
+                b[j] * (qd[j] + eps)
+            } else {
+                0.0
+            }
+        };
+        d[j] = limits + damping;
+    }
+    d
+}

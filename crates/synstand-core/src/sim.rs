@@ -1,0 +1,180 @@
+//! A whole run: initial state → RK4 steps with the delay line → trajectory and outcome.
+
+use crate::forward::{derivative, part, Engine, Outputs, State};
+use crate::integrator::rk4_step;
+use crate::model::{ComBody, Model, N_MUSCLES};
+use crate::outcome::{Outcome, Sample, Tracker};
+use crate::postural::DelayLine;
+use crate::reference;
+use crate::skeletal::Vec2;
+
+/// Recorded trajectory, row-major columns (one row per accepted step, plus the final state).
+#[derive(Debug, Clone, Default)]
+pub struct Trajectory {
+    pub n_synergies: usize,
+    pub t: Vec<f64>,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    pub qdd: Vec<f64>,
+    pub reference_q: Vec<f64>,
+    pub reference_qd: Vec<f64>,
+    pub synergy_activation: Vec<f64>,
+    pub activation: Vec<f64>,
+    pub torque_muscle: Vec<f64>,
+    pub torque_postural: Vec<f64>,
+    pub torque_impedance: Vec<f64>,
+    pub torque_resistance: Vec<f64>,
+    pub force_chair: Vec<f64>,
+    pub force_floor: Vec<f64>,
+    pub com: Vec<f64>,
+}
+
+impl Trajectory {
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    fn push(&mut self, t: f64, x: &State, o: &Outputs, floor: Vec2, com: Vec2) {
+        self.t.push(t);
+        self.q.extend_from_slice(part(x, 0).as_slice());
+        self.qd.extend_from_slice(part(x, 1).as_slice());
+        self.qdd.extend_from_slice(o.qdd.as_slice());
+        self.reference_q.extend_from_slice(o.q_ref.as_slice());
+        self.reference_qd.extend_from_slice(o.qd_ref.as_slice());
+        self.synergy_activation.extend_from_slice(&o.synergy_signals);
+        self.activation.extend_from_slice(o.activation.as_slice());
+        self.torque_muscle.extend_from_slice(o.torque_muscle.as_slice());
+        self.torque_postural.extend_from_slice(o.torque_postural.as_slice());
+        self.torque_impedance.extend_from_slice(o.torque_impedance.as_slice());
+        self.torque_resistance.extend_from_slice(o.torque_resistance.as_slice());
+        self.force_chair.extend_from_slice(o.force_chair.as_slice());
+        self.force_floor.extend_from_slice(floor.as_slice());
+        self.com.extend_from_slice(com.as_slice());
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    pub outcome: Outcome,
+    pub trajectory: Option<Trajectory>,
+}
+
+/// Ground reaction on the fixed feet (what a force plate under them reads): the ankle
+/// constraint force (the Lagrange multiplier of PAPER.md §2, from Newton's law for the
+/// chain: F_ankle = Σ m_i p̈_i − F_chair + M g ŷ) plus the feet's weight.
+pub fn floor_force(e: &Engine, o: &Outputs) -> Vec2 {
+    let g = e.model.body.gravity_mps2;
+    let rate = e.chain.momentum_rate(&o.kin, &o.qdd);
+    rate - o.force_chair + Vec2::new(0.0, (e.chain.mass_total_kg + e.model.body.feet_mass_kg) * g)
+}
+
+/// The CoM tested against the criteria: the moving segments' or the whole body's.
+pub fn criteria_com(e: &Engine, com_moving: Vec2) -> Vec2 {
+    match e.model.outcome.com {
+        ComBody::MovingSegments => com_moving,
+        ComBody::WholeBody => {
+            let b = &e.model.body;
+            let mf = b.feet_mass_kg;
+            let feet = e.chain.ankle + Vec2::new(b.feet_com_x_m, b.feet_com_y_m);
+            (com_moving * e.chain.mass_total_kg + feet * mf) / (e.chain.mass_total_kg + mf)
+        }
+    }
+}
+
+pub fn initial_state(m: &Model) -> State {
+    let mut x = State::zeros();
+    let q = m.initial.q_rad.arr();
+    let qd = m.initial.qd_radps.arr();
+    for k in 0..4 {
+        x[k] = q[k];
+        x[4 + k] = qd[k];
+        x[16 + k] = q[k]; // θ_slow starts at the initial posture
+    }
+    x
+}
+
+/// Run the model for `duration_s` (the model's `simulation.duration_s` if None).
+pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
+    let m = &e.model;
+    let h = m.simulation.dt_s;
+    let duration = duration_s.unwrap_or(m.simulation.duration_s);
+    let steps = (duration / h).round() as usize;
+    let mut x = initial_state(m);
+    let t0 = 0.0;
+    let mut delay = DelayLine::new(t0, h, steps + 1);
+    let push_error = |delay: &mut DelayLine, t: f64, x: &State| {
+        let (qr, qdr) = reference::sample(&m.reference, t);
+        delay.push(qr - part(x, 0), qdr - part(x, 1));
+    };
+    push_error(&mut delay, t0, &x);
+
+    let mut tracker = Tracker::new(m.outcome, m.chair.height_m);
+    let mut traj = record.then(|| Trajectory { n_synergies: m.synergies.len(), ..Default::default() });
+    let mut out = Outputs { synergy_signals: vec![0.0; m.synergies.len()], ..Default::default() };
+    let mut stage = Outputs { synergy_signals: vec![0.0; m.synergies.len()], ..Default::default() };
+    let runaway = m.outcome.runaway_speed_radps;
+
+    let observe = |t: f64, x: &State, o: &Outputs, tracker: &mut Tracker, traj: &mut Option<Trajectory>| {
+        let com = criteria_com(e, o.kin.com);
+        let act_sq: f64 = (0..N_MUSCLES).map(|i| o.activation[i] * o.activation[i]).sum();
+        tracker.push(&Sample {
+            t,
+            com,
+            hip_y: o.kin.hip.y,
+            chair_fy: o.force_chair.y,
+            torque_muscle: o.torque_muscle,
+            torque_postural: o.torque_postural,
+            torque_impedance: o.torque_impedance,
+            activation_sq_sum: act_sq,
+            postural_clipped: o.postural_clipped.iter().any(|c| *c),
+        });
+        if let Some(tr) = traj.as_mut() {
+            tr.push(t, x, o, floor_force(e, o), o.kin.com);
+        }
+    };
+
+    let valid = |x: &State| x.iter().all(|v| v.is_finite()) && (4..8).all(|k| x[k].abs() <= runaway);
+    let mut t = t0;
+    let mut n = 0;
+    loop {
+        if !valid(&x) {
+            tracker.mark_diverged();
+            break;
+        }
+        if n == steps {
+            // The final state: evaluate once more for its outputs.
+            if derivative(e, &delay, t, &x, &mut out).is_some() {
+                observe(t, &x, &out, &mut tracker, &mut traj);
+            } else {
+                tracker.mark_diverged();
+            }
+            break;
+        }
+        let next = rk4_step(t, &x, h, |s, ts, xs| {
+            if s == 0 {
+                derivative(e, &delay, ts, xs, &mut out)
+            } else {
+                derivative(e, &delay, ts, xs, &mut stage)
+            }
+        });
+        match next {
+            Some(xn) => {
+                observe(t, &x, &out, &mut tracker, &mut traj);
+                n += 1;
+                t = t0 + n as f64 * h;
+                x = xn;
+                push_error(&mut delay, t, &x);
+                if m.outcome.early_stop && tracker.settled() {
+                    break;
+                }
+            }
+            None => {
+                tracker.mark_diverged();
+                break;
+            }
+        }
+    }
+    SimResult { outcome: tracker.finish(), trajectory: traj }
+}

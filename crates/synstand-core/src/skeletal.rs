@@ -1,0 +1,202 @@
+//! Skeletal model, PAPER.md eq. (1): I(θ) θ̈ + h(θ, θ̇) + g(θ) = τ for the 4-segment planar
+//! chain (shank, thigh, pelvis, HAT) on fixed feet; kinematics of joints and CoM.
+//!
+//! Derivation (Lagrange, absolute angles φ = A θ, MODEL.md conventions): segment a's CoM is
+//! p_i = ankle + Σ_a ℓ_ia u(φ_a), u(φ) = (sin φ, cos φ), with ℓ_ia = L_a (a < i), d_i (a = i),
+//! 0 (a > i). Then with G_ab = Σ_i m_i ℓ_ia ℓ_ib and s_a = Σ_i m_i ℓ_ia:
+//!   M_φ,ab = G_ab cos(φ_a − φ_b) + δ_ab I_a,
+//!   h_φ,a  = Σ_b G_ab sin(φ_a − φ_b) φ̇_b²,
+//!   g_φ,a  = −g s_a sin φ_a,
+//! and in relative angles (A constant, power τᵀθ̇ = Q_φᵀφ̇): I(θ) = Aᵀ M_φ A, h + g = Aᵀ(h_φ + g_φ).
+
+use crate::model::{Model, N_JOINTS};
+use nalgebra::{Matrix2x4, Matrix4, Vector2, Vector4};
+
+pub type Vec4 = Vector4<f64>;
+pub type Mat4 = Matrix4<f64>;
+pub type Vec2 = Vector2<f64>;
+
+/// φ = A θ: φ_shank = θ1, φ_thigh = θ1 − θ2, φ_pelvis = φ_thigh + θ3, φ_HAT = φ_pelvis + θ4.
+pub fn absolute_map() -> Mat4 {
+    Mat4::new(
+        1.0, 0.0, 0.0, 0.0, //
+        1.0, -1.0, 0.0, 0.0, //
+        1.0, -1.0, 1.0, 0.0, //
+        1.0, -1.0, 1.0, 1.0,
+    )
+}
+
+/// Constants of the chain derived once from the segment table.
+#[derive(Debug, Clone)]
+pub struct Chain {
+    pub a: Mat4,
+    pub g_coupling: Mat4,
+    pub s: Vec4,
+    pub inertia: Vec4,
+    pub length: Vec4,
+    pub mass_total_kg: f64,
+    pub gravity_mps2: f64,
+    pub ankle: Vec2,
+}
+
+/// Positions, velocities and trigonometry of one state, shared by all stages.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Kinematics {
+    pub phi: Vec4,
+    pub phid: Vec4,
+    pub sin: Vec4,
+    pub cos: Vec4,
+    pub hip: Vec2,
+    pub hip_vel: Vec2,
+    /// CoM of the four moving segments.
+    pub com: Vec2,
+    pub com_vel: Vec2,
+}
+
+impl Chain {
+    pub fn new(m: &Model) -> Chain {
+        let segs = m.segments.arr();
+        let mut ell = [[0.0; N_JOINTS]; N_JOINTS]; // ell[i][a]
+        for (i, seg_i) in segs.iter().enumerate() {
+            for (a, seg_a) in segs.iter().enumerate() {
+                ell[i][a] = if a < i {
+                    seg_a.length_m
+                } else if a == i {
+                    seg_i.com_from_distal_m
+                } else {
+                    0.0
+                };
+            }
+        }
+        let mut g = Mat4::zeros();
+        let mut s = Vec4::zeros();
+        for a in 0..N_JOINTS {
+            for i in 0..N_JOINTS {
+                s[a] += segs[i].mass_kg * ell[i][a];
+                for b in 0..N_JOINTS {
+                    g[(a, b)] += segs[i].mass_kg * ell[i][a] * ell[i][b];
+                }
+            }
+        }
+        Chain {
+            a: absolute_map(),
+            g_coupling: g,
+            s,
+            inertia: Vec4::from_iterator(segs.iter().map(|x| x.inertia_kgm2)),
+            length: Vec4::from_iterator(segs.iter().map(|x| x.length_m)),
+            mass_total_kg: segs.iter().map(|x| x.mass_kg).sum(),
+            gravity_mps2: m.body.gravity_mps2,
+            ankle: Vec2::new(m.body.ankle_x_m, m.body.ankle_height_m),
+        }
+    }
+
+    pub fn kinematics(&self, q: &Vec4, qd: &Vec4) -> Kinematics {
+        let phi = self.a * q;
+        let phid = self.a * qd;
+        let sin = phi.map(f64::sin);
+        let cos = phi.map(f64::cos);
+        let l = &self.length;
+        let hip = self.ankle + Vec2::new(l[0] * sin[0] + l[1] * sin[1], l[0] * cos[0] + l[1] * cos[1]);
+        let hip_vel = Vec2::new(
+            l[0] * cos[0] * phid[0] + l[1] * cos[1] * phid[1],
+            -l[0] * sin[0] * phid[0] - l[1] * sin[1] * phid[1],
+        );
+        let mt = self.mass_total_kg;
+        let com = self.ankle + Vec2::new(self.s.dot(&sin), self.s.dot(&cos)) / mt;
+        let com_vel = Vec2::new(
+            (0..4).map(|a| self.s[a] * cos[a] * phid[a]).sum::<f64>(),
+            -(0..4).map(|a| self.s[a] * sin[a] * phid[a]).sum::<f64>(),
+        ) / mt;
+        Kinematics { phi, phid, sin, cos, hip, hip_vel, com, com_vel }
+    }
+
+    /// I(θ) of eq. (1).
+    pub fn mass_matrix(&self, k: &Kinematics) -> Mat4 {
+        let mut mphi = Mat4::zeros();
+        for a in 0..4 {
+            for b in 0..4 {
+                // cos(φa − φb) = cos φa cos φb + sin φa sin φb
+                mphi[(a, b)] = self.g_coupling[(a, b)] * (k.cos[a] * k.cos[b] + k.sin[a] * k.sin[b]);
+            }
+            mphi[(a, a)] += self.inertia[a];
+        }
+        self.a.transpose() * mphi * self.a
+    }
+
+    /// h(θ, θ̇) + g(θ) of eq. (1), so that I θ̈ + bias = τ.
+    pub fn bias_forces(&self, k: &Kinematics) -> Vec4 {
+        let mut b = Vec4::zeros();
+        for a in 0..4 {
+            let mut h = 0.0;
+            for c in 0..4 {
+                // sin(φa − φc) = sin φa cos φc − cos φa sin φc
+                h += self.g_coupling[(a, c)] * (k.sin[a] * k.cos[c] - k.cos[a] * k.sin[c]) * k.phid[c] * k.phid[c];
+            }
+            b[a] = h - self.gravity_mps2 * self.s[a] * k.sin[a];
+        }
+        self.a.transpose() * b
+    }
+
+    /// Generalised joint torques of a force F applied at the hip joint: Jᵀ F.
+    pub fn hip_force_torques(&self, k: &Kinematics, f: Vec2) -> Vec4 {
+        let mut q_phi = Vec4::zeros();
+        for a in 0..2 {
+            // ∂hip/∂φ_a = L_a (cos φa, −sin φa)
+            q_phi[a] = self.length[a] * (k.cos[a] * f.x - k.sin[a] * f.y);
+        }
+        self.a.transpose() * q_phi
+    }
+
+    /// Σ m_i p̈_i: the total force on the chain (for the floor reaction at the ankle).
+    pub fn momentum_rate(&self, k: &Kinematics, qdd: &Vec4) -> Vec2 {
+        let phidd = self.a * qdd;
+        let mut f = Vec2::zeros();
+        for a in 0..4 {
+            let w2 = k.phid[a] * k.phid[a];
+            f.x += self.s[a] * (k.cos[a] * phidd[a] - k.sin[a] * w2);
+            f.y += self.s[a] * (-k.sin[a] * phidd[a] - k.cos[a] * w2);
+        }
+        f
+    }
+
+    /// Joint and head-top positions (ankle, knee, hip, lumbar, head_top).
+    pub fn joint_positions(&self, q: &Vec4) -> [Vec2; 5] {
+        let phi = self.a * q;
+        let mut pts = [self.ankle; 5];
+        for a in 0..4 {
+            pts[a + 1] = pts[a] + self.length[a] * Vec2::new(phi[a].sin(), phi[a].cos());
+        }
+        pts
+    }
+
+    /// Kinetic and potential energy (floor at y = 0).
+    pub fn energy(&self, q: &Vec4, qd: &Vec4) -> (f64, f64) {
+        let k = self.kinematics(q, qd);
+        let ke = 0.5 * qd.dot(&(self.mass_matrix(&k) * qd));
+        let pe = self.gravity_mps2 * self.mass_total_kg * k.com.y;
+        (ke, pe)
+    }
+
+    /// Jacobian of the moving-segment CoM (2×4), used in tests and by the data side.
+    pub fn com_jacobian(&self, k: &Kinematics) -> Matrix2x4<f64> {
+        let mut jphi = Matrix2x4::zeros();
+        for a in 0..4 {
+            jphi[(0, a)] = self.s[a] * k.cos[a] / self.mass_total_kg;
+            jphi[(1, a)] = -self.s[a] * k.sin[a] / self.mass_total_kg;
+        }
+        jphi * self.a
+    }
+}
+
+/// Rigid-body forward dynamics: θ̈ = I⁻¹ (τ − h − g). Returns None if I is not positive definite.
+pub fn rigid_forward_dynamics(chain: &Chain, q: &Vec4, qd: &Vec4, tau: &Vec4) -> Option<Vec4> {
+    let k = chain.kinematics(q, qd);
+    let m = chain.mass_matrix(&k);
+    m.cholesky().map(|c| c.solve(&(tau - chain.bias_forces(&k))))
+}
+
+/// Rigid-body inverse dynamics: τ = I θ̈ + h + g.
+pub fn rigid_inverse_dynamics(chain: &Chain, q: &Vec4, qd: &Vec4, qdd: &Vec4) -> Vec4 {
+    let k = chain.kinematics(q, qd);
+    chain.mass_matrix(&k) * qdd + chain.bias_forces(&k)
+}

@@ -1,0 +1,457 @@
+//! `synstand._core`: PyO3 bindings of synstand-core. Conversions, GIL release and error
+//! mapping only; the numerics live in the core crate.
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use synstand_core::forward::Engine;
+use synstand_core::inverse::{inverse_dynamics, solve_activations};
+use synstand_core::model::{Model, TemporalPattern, JOINT_NAMES, MUSCLE_NAMES, SEGMENT_NAMES};
+use synstand_core::muscle::Vec12;
+use synstand_core::outcome::{Outcome, Sample, Tracker, METRIC_NAMES};
+use synstand_core::skeletal::{rigid_forward_dynamics, rigid_inverse_dynamics, Chain, Vec2, Vec4};
+use synstand_core::{sim, ModelError};
+
+mod sweep;
+
+create_exception!(_core, SynstandError, PyValueError, "Invalid model, parameter or input (the message names the field, value and allowed range).");
+
+pub(crate) fn err(e: ModelError) -> PyErr {
+    SynstandError::new_err(e.to_string())
+}
+
+fn input_err(msg: String) -> PyErr {
+    SynstandError::new_err(msg)
+}
+
+fn vec4(a: &[f64], name: &str) -> PyResult<Vec4> {
+    if a.len() != 4 {
+        return Err(input_err(format!("{name}: expected 4 values (ankle, knee, hip, trunk), got {}", a.len())));
+    }
+    if let Some(v) = a.iter().find(|v| !v.is_finite()) {
+        return Err(input_err(format!("{name}: {v} is not finite")));
+    }
+    Ok(Vec4::new(a[0], a[1], a[2], a[3]))
+}
+
+/// Rows of a (T, 4) array (or a single (4,) row, given as T = 1).
+fn rows4(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<Vec<Vec4>> {
+    let v = a.as_array();
+    if v.ncols() != 4 {
+        return Err(input_err(format!("{name}: expected shape (T, 4), got {:?}", v.shape())));
+    }
+    v.rows().into_iter().map(|r| vec4(&r.to_vec(), name)).collect()
+}
+
+#[pyclass(name = "Model", module = "synstand._core", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyModel {
+    pub inner: Model,
+}
+
+#[pymethods]
+impl PyModel {
+    /// The repository's default model (models/default.toml, embedded at build time).
+    #[staticmethod]
+    fn default() -> Self {
+        PyModel { inner: Model::default() }
+    }
+
+    #[staticmethod]
+    fn from_toml(path: &str) -> PyResult<Self> {
+        Model::from_toml_file(std::path::Path::new(path)).map(|inner| PyModel { inner }).map_err(err)
+    }
+
+    /// A copy with parameters changed: {dotted.path: number | bool | str}.
+    fn replace(&self, changes: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut m = self.inner.clone();
+        for (k, v) in changes.iter() {
+            let key: String = k.extract().map_err(|_| input_err(format!("parameter names must be strings, got {k}")))?;
+            if let Ok(s) = v.extract::<String>() {
+                m.set_choice(&key, &s).map_err(err)?;
+            } else if let Ok(b) = v.cast::<pyo3::types::PyBool>() {
+                m.set_param(&key, if b.is_true() { 1.0 } else { 0.0 }).map_err(err)?;
+            } else if let Ok(x) = v.extract::<f64>() {
+                m.set_param(&key, x).map_err(err)?;
+            } else {
+                return Err(input_err(format!("{key} = {v}: expected a number, a bool or a text choice")));
+            }
+        }
+        m.validate().map_err(err)?;
+        Ok(PyModel { inner: m })
+    }
+
+    /// Replace the synergy set by a synergy file's TOML text.
+    fn with_synergy_toml(&self, text: &str, file: &str) -> PyResult<Self> {
+        self.inner.with_synergy_toml(text, file).map(|inner| PyModel { inner }).map_err(err)
+    }
+
+    /// [(path, value, unit, min, max)] for every numeric parameter.
+    fn params(&self) -> Vec<(String, f64, &'static str, f64, f64)> {
+        self.inner.params().into_iter().map(|p| (p.path, p.value, p.unit, p.min, p.max)).collect()
+    }
+
+    fn choices(&self) -> Vec<(&'static str, String)> {
+        self.inner.choices()
+    }
+
+    fn get(&self, path: &str) -> PyResult<f64> {
+        self.inner.get_param(path).map_err(err)
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    #[getter]
+    fn n_synergies(&self) -> usize {
+        self.inner.synergies.len()
+    }
+
+    #[getter]
+    fn sources(&self) -> Vec<(String, String)> {
+        self.inner.sources.clone()
+    }
+
+    #[getter]
+    fn ankle_height_m(&self) -> f64 {
+        self.inner.body.ankle_height_m
+    }
+
+    #[getter]
+    fn gravity_mps2(&self) -> f64 {
+        self.inner.body.gravity_mps2
+    }
+
+    /// [(name, length_m, mass_kg, com_from_distal_m, inertia_kgm2)], shank → HAT.
+    #[getter]
+    fn segments(&self) -> Vec<(&'static str, f64, f64, f64, f64)> {
+        SEGMENT_NAMES
+            .iter()
+            .zip(self.inner.segments.arr())
+            .map(|(n, s)| (*n, s.length_m, s.mass_kg, s.com_from_distal_m, s.inertia_kgm2))
+            .collect()
+    }
+
+    /// The synergies as dicts: weights (12,), pattern kind and parameters, shift, scale.
+    fn synergies<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for syn in &self.inner.synergies {
+            let d = PyDict::new(py);
+            d.set_item("weights", syn.weights.to_vec().into_pyarray(py))?;
+            d.set_item("onset_shift_s", syn.onset_shift_s)?;
+            d.set_item("amplitude_scale", syn.amplitude_scale)?;
+            match &syn.pattern {
+                TemporalPattern::Trapezoid(t) => {
+                    d.set_item("kind", "trapezoid")?;
+                    d.set_item("trapezoid", (t.onset_s, t.rise_end_s, t.plateau_end_s, t.offset_s, t.amplitude))?;
+                }
+                TemporalPattern::Sampled(s) => {
+                    d.set_item("kind", "sampled")?;
+                    d.set_item("t0_s", s.t0_s)?;
+                    d.set_item("dt_s", s.dt_s)?;
+                    d.set_item("values", s.values.clone().into_pyarray(py))?;
+                }
+            }
+            out.append(d)?;
+        }
+        Ok(out)
+    }
+
+    /// Reference motion samples: (t (T,), q (T, 4), qd (T, 4)).
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.inner.reference;
+        let n = r.q_rad.len();
+        let t: Vec<f64> = (0..n).map(|i| r.t0_s + i as f64 * r.dt_s).collect();
+        let d = PyDict::new(py);
+        d.set_item("t", t.into_pyarray(py))?;
+        d.set_item("q", Array2::from_shape_fn((n, 4), |(i, k)| r.q_rad[i][k]).into_pyarray(py))?;
+        d.set_item("qd", Array2::from_shape_fn((n, 4), |(i, k)| r.qd_radps[i][k]).into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// I(θ), eq. (1) (4×4).
+    fn mass_matrix<'py>(&self, py: Python<'py>, q: PyReadonlyArray1<f64>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let chain = Chain::new(&self.inner);
+        let q = vec4(q.as_slice()?, "q")?;
+        let m = chain.mass_matrix(&chain.kinematics(&q, &Vec4::zeros()));
+        Ok(Array2::from_shape_fn((4, 4), |(i, j)| m[(i, j)]).into_pyarray(py))
+    }
+
+    /// h(θ, θ̇) + g(θ), eq. (1), so that I θ̈ + bias = τ.
+    fn bias_forces<'py>(&self, py: Python<'py>, q: PyReadonlyArray1<f64>, qd: PyReadonlyArray1<f64>) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let chain = Chain::new(&self.inner);
+        let (q, qd) = (vec4(q.as_slice()?, "q")?, vec4(qd.as_slice()?, "qd")?);
+        Ok(chain.bias_forces(&chain.kinematics(&q, &qd)).as_slice().to_vec().into_pyarray(py))
+    }
+
+    fn rigid_forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyReadonlyArray1<f64>,
+        qd: PyReadonlyArray1<f64>,
+        tau: PyReadonlyArray1<f64>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let chain = Chain::new(&self.inner);
+        let (q, qd, tau) = (vec4(q.as_slice()?, "q")?, vec4(qd.as_slice()?, "qd")?, vec4(tau.as_slice()?, "tau")?);
+        let qdd = rigid_forward_dynamics(&chain, &q, &qd, &tau).ok_or_else(|| input_err("mass matrix not positive definite".into()))?;
+        Ok(qdd.as_slice().to_vec().into_pyarray(py))
+    }
+
+    fn rigid_inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyReadonlyArray1<f64>,
+        qd: PyReadonlyArray1<f64>,
+        qdd: PyReadonlyArray1<f64>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let chain = Chain::new(&self.inner);
+        let (q, qd, qdd) = (vec4(q.as_slice()?, "q")?, vec4(qd.as_slice()?, "qd")?, vec4(qdd.as_slice()?, "qdd")?);
+        Ok(rigid_inverse_dynamics(&chain, &q, &qd, &qdd).as_slice().to_vec().into_pyarray(py))
+    }
+
+    /// Full inverse dynamics over frames (T, 4): {torque (T,4), force_chair (T,2), force_floor (T,2)}.
+    fn inverse_dynamics_frames<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyReadonlyArray2<f64>,
+        qd: PyReadonlyArray2<f64>,
+        qdd: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (q, qd, qdd) = (rows4(&q, "q")?, rows4(&qd, "qd")?, rows4(&qdd, "qdd")?);
+        if q.len() != qd.len() || q.len() != qdd.len() {
+            return Err(input_err(format!("q, qd, qdd: {} / {} / {} frames, must be equal", q.len(), qd.len(), qdd.len())));
+        }
+        let e = Engine::new(self.inner.clone());
+        let n = q.len();
+        let frames: Vec<_> = (0..n).map(|i| inverse_dynamics(&e, &q[i], &qd[i], &qdd[i])).collect();
+        let d = PyDict::new(py);
+        d.set_item("torque", Array2::from_shape_fn((n, 4), |(i, k)| frames[i].torque[k]).into_pyarray(py))?;
+        d.set_item("force_chair", Array2::from_shape_fn((n, 2), |(i, k)| frames[i].force_chair[k]).into_pyarray(py))?;
+        d.set_item("force_floor", Array2::from_shape_fn((n, 2), |(i, k)| frames[i].force_floor[k]).into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Muscle torque map over frames: τ_mus = B m + τ_PE; returns (B (T,4,12), τ_PE (T,4),
+    /// normalised lengths (T,12), normalised velocities (T,12)).
+    #[allow(clippy::type_complexity)]
+    fn muscle_torque_map<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyReadonlyArray2<f64>,
+        qd: PyReadonlyArray2<f64>,
+    ) -> PyResult<(Bound<'py, numpy::PyArray3<f64>>, Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<f64>>)> {
+        let (q, qd) = (rows4(&q, "q")?, rows4(&qd, "qd")?);
+        let ms = synstand_core::muscle::MuscleSet::new(&self.inner);
+        let n = q.len().min(qd.len());
+        let maps: Vec<_> = (0..n).map(|i| ms.torque_map(&q[i], &qd[i])).collect();
+        let lv: Vec<_> = (0..n).map(|i| ms.length_velocity(&q[i], &qd[i])).collect();
+        Ok((
+            Array3::from_shape_fn((n, 4, 12), |(i, k, j)| maps[i].0[(k, j)]).into_pyarray(py),
+            Array2::from_shape_fn((n, 4), |(i, k)| maps[i].1[k]).into_pyarray(py),
+            Array2::from_shape_fn((n, 12), |(i, j)| lv[i].0[j]).into_pyarray(py),
+            Array2::from_shape_fn((n, 12), |(i, j)| lv[i].1[j]).into_pyarray(py),
+        ))
+    }
+
+    /// Moving-segment CoM (T, 2) of postures (T, 4).
+    fn com_frames<'py>(&self, py: Python<'py>, q: PyReadonlyArray2<f64>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let q = rows4(&q, "q")?;
+        let chain = Chain::new(&self.inner);
+        let c: Vec<Vec2> = q.iter().map(|q| chain.kinematics(q, &Vec4::zeros()).com).collect();
+        Ok(Array2::from_shape_fn((c.len(), 2), |(i, k)| c[i][k]).into_pyarray(py))
+    }
+
+    /// Joint points (T, 5, 2): ankle, knee, hip, lumbar, head_top.
+    fn joint_positions_frames<'py>(&self, py: Python<'py>, q: PyReadonlyArray2<f64>) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let q = rows4(&q, "q")?;
+        let chain = Chain::new(&self.inner);
+        let p: Vec<_> = q.iter().map(|q| chain.joint_positions(q)).collect();
+        Ok(Array3::from_shape_fn((p.len(), 5, 2), |(i, j, k)| p[i][j][k]).into_pyarray(py))
+    }
+
+    /// (kinetic, potential) energy of the rigid chain, J.
+    fn energy(&self, q: PyReadonlyArray1<f64>, qd: PyReadonlyArray1<f64>) -> PyResult<(f64, f64)> {
+        let chain = Chain::new(&self.inner);
+        Ok(chain.energy(&vec4(q.as_slice()?, "q")?, &vec4(qd.as_slice()?, "qd")?))
+    }
+}
+
+pub(crate) fn outcome_dict<'py>(py: Python<'py>, o: &Outcome) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("label", o.label.as_str())?;
+    d.set_item("strategy", o.strategy.as_str())?;
+    d.set_item("stays_up", o.stays_up)?;
+    d.set_item("fall_direction", o.fall_direction)?;
+    let m = PyDict::new(py);
+    for (n, v) in METRIC_NAMES.iter().zip(o.metrics.iter()) {
+        m.set_item(*n, *v)?;
+    }
+    d.set_item("metrics", m)?;
+    Ok(d)
+}
+
+/// Apply per-synergy onset shifts and amplitude scales (arrays of length N, NaN = keep).
+pub(crate) fn with_shifts(model: &Model, shifts: Option<Vec<f64>>, scales: Option<Vec<f64>>) -> PyResult<Model> {
+    let mut m = model.clone();
+    let n = m.synergies.len();
+    for (name, vals) in [("onset_shift_s", shifts), ("amplitude_scale", scales)] {
+        if let Some(v) = vals {
+            if v.len() != n {
+                return Err(input_err(format!("{name}: {} values given, the model has {n} synergies", v.len())));
+            }
+            for (j, x) in v.iter().enumerate() {
+                if !x.is_nan() {
+                    m.set_param(&format!("synergy.{}.{name}", j + 1), *x).map_err(err)?;
+                }
+            }
+        }
+    }
+    Ok(m)
+}
+
+/// Simulate; returns (trajectory dict or None, outcome dict). Releases the GIL.
+#[pyfunction]
+#[pyo3(signature = (model, onset_shifts_s=None, amplitude_scales=None, duration_s=None, record=true))]
+fn simulate<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    onset_shifts_s: Option<Vec<f64>>,
+    amplitude_scales: Option<Vec<f64>>,
+    duration_s: Option<f64>,
+    record: bool,
+) -> PyResult<(Option<Bound<'py, PyDict>>, Bound<'py, PyDict>)> {
+    let m = with_shifts(&model.inner, onset_shifts_s, amplitude_scales)?;
+    if let Some(d) = duration_s {
+        if !(d.is_finite() && d > 0.0 && d <= 120.0) {
+            return Err(input_err(format!("duration_s = {d} is out of range: allowed (0, 120]")));
+        }
+    }
+    let res = py.detach(|| {
+        let e = Engine::new(m);
+        sim::simulate(&e, duration_s, record)
+    });
+    let traj = match &res.trajectory {
+        None => None,
+        Some(tr) => {
+            let n = tr.len();
+            let d = PyDict::new(py);
+            let put = |name: &str, v: &Vec<f64>, w: usize| -> PyResult<()> {
+                let a = Array2::from_shape_vec((n, w), v.clone()).map_err(|e| input_err(e.to_string()))?;
+                d.set_item(name, a.into_pyarray(py))
+            };
+            d.set_item("t", Array1::from_vec(tr.t.clone()).into_pyarray(py))?;
+            put("q", &tr.q, 4)?;
+            put("qd", &tr.qd, 4)?;
+            put("qdd", &tr.qdd, 4)?;
+            put("reference_q", &tr.reference_q, 4)?;
+            put("reference_qd", &tr.reference_qd, 4)?;
+            put("synergy_activation", &tr.synergy_activation, tr.n_synergies)?;
+            put("activation", &tr.activation, 12)?;
+            put("torque_muscle", &tr.torque_muscle, 4)?;
+            put("torque_postural", &tr.torque_postural, 4)?;
+            put("torque_impedance", &tr.torque_impedance, 4)?;
+            put("torque_resistance", &tr.torque_resistance, 4)?;
+            put("force_chair", &tr.force_chair, 2)?;
+            put("force_floor", &tr.force_floor, 2)?;
+            put("com", &tr.com, 2)?;
+            Some(d)
+        }
+    };
+    Ok((traj, outcome_dict(py, &res.outcome)?))
+}
+
+/// Eq. (15) over frames: B (T,4,12), b (T,4), target m̂ (T,12), weights/lo/hi (12,).
+/// Returns (activation (T,12), residual (T,4), feasible (T,) bool).
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn solve_activation_frames<'py>(
+    py: Python<'py>,
+    b_map: PyReadonlyArray3<f64>,
+    b: PyReadonlyArray2<f64>,
+    target: PyReadonlyArray2<f64>,
+    weights: PyReadonlyArray1<f64>,
+    lo: PyReadonlyArray1<f64>,
+    hi: PyReadonlyArray1<f64>,
+) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray1<bool>>)> {
+    let (bm, bv, tg) = (b_map.as_array(), b.as_array(), target.as_array());
+    let n = bm.shape()[0];
+    if bm.shape()[1..] != [4, 12] || bv.shape() != [n, 4] || tg.shape() != [n, 12] {
+        return Err(input_err(format!("shapes B {:?}, b {:?}, target {:?}: expected (T,4,12), (T,4), (T,12)", bm.shape(), bv.shape(), tg.shape())));
+    }
+    let v12 = |a: &PyReadonlyArray1<f64>, name: &str| -> PyResult<Vec12> {
+        let s = a.as_slice()?;
+        if s.len() != 12 {
+            return Err(input_err(format!("{name}: expected 12 values, got {}", s.len())));
+        }
+        Ok(Vec12::from_column_slice(s))
+    };
+    let (w, l, h) = (v12(&weights, "weights")?, v12(&lo, "lo")?, v12(&hi, "hi")?);
+    if w.iter().any(|x| !(*x > 0.0)) {
+        return Err(input_err("weights must all be > 0".into()));
+    }
+    let frames: Vec<_> = (0..n)
+        .map(|i| {
+            let bmat = synstand_core::muscle::Mat4x12::from_fn(|k, j| bm[[i, k, j]]);
+            let bvec = Vec4::from_fn(|k, _| bv[[i, k]]);
+            let t = Vec12::from_fn(|j, _| tg[[i, j]]);
+            (bmat, bvec, t)
+        })
+        .collect();
+    let sols = py.detach(|| {
+        use rayon::prelude::*;
+        frames.par_iter().map(|(bmat, bvec, t)| solve_activations(bmat, bvec, t, &w, &l, &h)).collect::<Vec<_>>()
+    });
+    Ok((
+        Array2::from_shape_fn((n, 12), |(i, j)| sols[i].activation[j]).into_pyarray(py),
+        Array2::from_shape_fn((n, 4), |(i, k)| sols[i].residual[k]).into_pyarray(py),
+        Array1::from_iter(sols.iter().map(|s| s.feasible)).into_pyarray(py),
+    ))
+}
+
+/// Classify a given trajectory with the model's criteria: t (T,), com (T,2), hip_y (T,),
+/// chair_fy (T,). Torque metrics are zero (not given).
+#[pyfunction]
+fn classify<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    t: PyReadonlyArray1<f64>,
+    com: PyReadonlyArray2<f64>,
+    hip_y: PyReadonlyArray1<f64>,
+    chair_fy: PyReadonlyArray1<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, c, hy, fy) = (t.as_slice()?, com.as_array(), hip_y.as_slice()?, chair_fy.as_slice()?);
+    if c.shape() != [t.len(), 2] || hy.len() != t.len() || fy.len() != t.len() {
+        return Err(input_err("t (T,), com (T,2), hip_y (T,), chair_fy (T,) must have the same T".into()));
+    }
+    let mut tr = Tracker::new(model.inner.outcome, model.inner.chair.height_m);
+    for i in 0..t.len() {
+        let com = Vec2::new(c[[i, 0]], c[[i, 1]]);
+        if !(com.x.is_finite() && com.y.is_finite()) {
+            tr.mark_diverged();
+            break;
+        }
+        tr.push(&Sample { t: t[i], com, hip_y: hy[i], chair_fy: fy[i], ..Default::default() });
+    }
+    outcome_dict(py, &tr.finish())
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_activation_frames, m)?)?;
+    m.add_function(wrap_pyfunction!(classify, m)?)?;
+    sweep::register(m)?;
+    m.add("SynstandError", m.py().get_type::<SynstandError>())?;
+    m.add("ENGINE_VERSION", synstand_core::ENGINE_VERSION)?;
+    m.add("JOINT_NAMES", JOINT_NAMES.to_vec())?;
+    m.add("MUSCLE_NAMES", MUSCLE_NAMES.to_vec())?;
+    m.add("SEGMENT_NAMES", SEGMENT_NAMES.to_vec())?;
+    m.add("METRIC_NAMES", METRIC_NAMES.to_vec())?;
+    Ok(())
+}

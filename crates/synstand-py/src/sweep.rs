@@ -1,0 +1,6 @@
+//! Sweep bindings (filled in by the sweep engine).
+use pyo3::prelude::*;
+
+pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}

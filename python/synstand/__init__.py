@@ -1,0 +1,20 @@
+"""synstand: sit-to-stand neuro-musculoskeletal simulation driven by muscle synergies."""
+
+from synstand._core import ENGINE_VERSION, JOINT_NAMES, METRIC_NAMES, MUSCLE_NAMES, SynstandError
+from synstand.model import Model, Segment
+from synstand.simulate import Outcome, Result, Trajectory, simulate
+
+__all__ = [
+    "ENGINE_VERSION",
+    "JOINT_NAMES",
+    "METRIC_NAMES",
+    "MUSCLE_NAMES",
+    "Model",
+    "Outcome",
+    "Result",
+    "Segment",
+    "SynstandError",
+    "Trajectory",
+    "simulate",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,172 @@
+"""The Python view of the model: load, change, query. Numerics are in the Rust core."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from synstand import _core
+
+#: Repository folder of the default model file and its data files.
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+
+
+@dataclass(frozen=True)
+class Segment:
+    name: str
+    length_m: float
+    mass_kg: float
+    com_from_distal_m: float
+    inertia_kgm2: float  # about the segment's own CoM
+
+
+@dataclass(frozen=True)
+class InverseDynamics:
+    torque: np.ndarray  # joint torques the actuators must supply, (T, 4) or (4,), N·m
+    force_chair: np.ndarray  # chair force on the hip, (T, 2) or (2,), N
+    force_floor: np.ndarray  # ground reaction on the fixed feet, (T, 2) or (2,), N
+
+
+def _frames(a: Any, name: str) -> tuple[np.ndarray, bool]:
+    x = np.ascontiguousarray(a, dtype=np.float64)
+    single = x.ndim == 1
+    x2 = x.reshape(1, -1) if single else x
+    if x2.ndim != 2 or x2.shape[1] != 4:
+        raise _core.SynstandError(f"{name}: expected shape (4,) or (T, 4), got {x.shape}")
+    return x2, single
+
+
+class Model:
+    """Immutable model parameters (a Rust `Model`). Change with `replace`."""
+
+    __slots__ = ("_m",)
+
+    def __init__(self, core: _core.Model):
+        self._m = core
+
+    # Construction ----------------------------------------------------------------------
+    @classmethod
+    def default(cls) -> Model:
+        return cls(_core.Model.default())
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Model:
+        return cls(_core.Model.from_toml(str(path)))
+
+    def replace(self, changes: Mapping[str, float | bool | str]) -> Model:
+        """A copy with parameters changed by dotted path, e.g. {"chair.height_m": 0.5}."""
+        return Model(self._m.replace(dict(changes)))
+
+    def with_synergies(self, path: str | Path) -> Model:
+        """A copy driven by the synergy file at `path` (TOML, see `synstand.synergy`)."""
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except OSError as e:
+            raise _core.SynstandError(f"cannot read synergy file {p}: {e.strerror}") from None
+        return Model(self._m.with_synergy_toml(text, str(p)))
+
+    # Parameters --------------------------------------------------------------------------
+    def params(self) -> list[tuple[str, float, str, float, float]]:
+        """[(dotted path, value, unit, min, max)] for every numeric parameter."""
+        return self._m.params()
+
+    def choices(self) -> list[tuple[str, str]]:
+        return self._m.choices()
+
+    def get(self, path: str) -> float:
+        return self._m.get(path)
+
+    @property
+    def name(self) -> str:
+        return self._m.name
+
+    @property
+    def n_synergies(self) -> int:
+        return self._m.n_synergies
+
+    @property
+    def sources(self) -> list[tuple[str, str]]:
+        return self._m.sources
+
+    @property
+    def segments(self) -> list[Segment]:
+        return [Segment(*s) for s in self._m.segments]
+
+    @property
+    def ankle_height_m(self) -> float:
+        return self._m.ankle_height_m
+
+    @property
+    def gravity_mps2(self) -> float:
+        return self._m.gravity_mps2
+
+    def synergies(self) -> list[dict]:
+        return self._m.synergies()
+
+    def reference(self) -> dict[str, np.ndarray]:
+        """The reference motion: {"t": (T,), "q": (T, 4), "qd": (T, 4)}."""
+        return self._m.reference()
+
+    # Rigid-body dynamics (no muscles, passive terms or chair) -------------------------------
+    def mass_matrix(self, q: Any) -> np.ndarray:
+        return self._m.mass_matrix(np.asarray(q, dtype=np.float64))
+
+    def bias_forces(self, q: Any, qd: Any) -> np.ndarray:
+        """h(θ, θ̇) + g(θ), so that M q̈ + bias = τ."""
+        return self._m.bias_forces(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64))
+
+    def rigid_forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
+        f = np.asarray
+        return self._m.rigid_forward_dynamics(f(q, dtype=np.float64), f(qd, dtype=np.float64), f(tau, dtype=np.float64))
+
+    def rigid_inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        f = np.asarray
+        return self._m.rigid_inverse_dynamics(f(q, dtype=np.float64), f(qd, dtype=np.float64), f(qdd, dtype=np.float64))
+
+    # Full model ---------------------------------------------------------------------------
+    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> InverseDynamics:
+        """Joint torques needed with the passive terms and the chair, and the reaction forces."""
+        (q2, single), (qd2, _), (qdd2, _) = _frames(q, "q"), _frames(qd, "qd"), _frames(qdd, "qdd")
+        d = self._m.inverse_dynamics_frames(q2, qd2, qdd2)
+        if single:
+            return InverseDynamics(d["torque"][0], d["force_chair"][0], d["force_floor"][0])
+        return InverseDynamics(d["torque"], d["force_chair"], d["force_floor"])
+
+    def muscle_torque_map(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
+        """τ_mus = B m + τ_PE per frame: (B (T, 4, 12), τ_PE (T, 4))."""
+        (q2, _), (qd2, _) = _frames(q, "q"), _frames(qd, "qd")
+        b, tpe, _, _ = self._m.muscle_torque_map(q2, qd2)
+        return b, tpe
+
+    def muscle_lengths(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised muscle lengths l̃ and velocities ṽ per frame, (T, 12) each."""
+        (q2, _), (qd2, _) = _frames(q, "q"), _frames(qd, "qd")
+        _, _, ln, vn = self._m.muscle_torque_map(q2, qd2)
+        return ln, vn
+
+    def com(self, q: Any) -> np.ndarray:
+        """CoM (x, y) of the four moving segments, m: (2,) or (T, 2)."""
+        q2, single = _frames(q, "q")
+        c = self._m.com_frames(q2)
+        return c[0] if single else c
+
+    def joint_positions(self, q: Any) -> np.ndarray:
+        """Points ankle, knee, hip, lumbar, head_top: (5, 2) or (T, 5, 2)."""
+        q2, single = _frames(q, "q")
+        p = self._m.joint_positions_frames(q2)
+        return p[0] if single else p
+
+    def energy(self, q: Any, qd: Any) -> tuple[float, float]:
+        """(kinetic, potential) energy of the rigid chain, J."""
+        return self._m.energy(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64))
+
+    @property
+    def core(self) -> _core.Model:
+        return self._m
+
+    def __repr__(self) -> str:
+        return f"Model({self.name!r}, {self.n_synergies} synergies)"

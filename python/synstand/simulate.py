@@ -1,0 +1,98 @@
+"""`simulate`: one forward run of the closed-loop model (Rust core), numpy out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from synstand import _core
+from synstand.model import Model
+
+TRAJECTORY_FIELDS = (
+    "t", "q", "qd", "qdd", "reference_q", "reference_qd", "synergy_activation", "activation",
+    "torque_muscle", "torque_postural", "torque_impedance", "torque_resistance",
+    "force_chair", "force_floor", "com",
+)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One row per accepted 1 ms step (plus the final state). SI units, radians."""
+
+    t: np.ndarray  # (T,) s
+    q: np.ndarray  # (T, 4) rad: ankle, knee, hip, trunk
+    qd: np.ndarray  # (T, 4) rad/s
+    qdd: np.ndarray  # (T, 4) rad/s²
+    reference_q: np.ndarray  # (T, 4) rad
+    reference_qd: np.ndarray  # (T, 4) rad/s
+    synergy_activation: np.ndarray  # (T, N): α_j c_j(t − δ_j)
+    activation: np.ndarray  # (T, 12) muscle activations m_i
+    torque_muscle: np.ndarray  # (T, 4) N·m
+    torque_postural: np.ndarray  # (T, 4) N·m (delayed PID)
+    torque_impedance: np.ndarray  # (T, 4) N·m (delay-free intrinsic impedance)
+    torque_resistance: np.ndarray  # (T, 4) N·m (−D, joint resistance)
+    force_chair: np.ndarray  # (T, 2) N, on the hip
+    force_floor: np.ndarray  # (T, 2) N, ground reaction on the feet
+    com: np.ndarray  # (T, 2) m, CoM of the four moving segments
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {f: getattr(self, f) for f in TRAJECTORY_FIELDS}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    label: str  # stood_up | fell_forward | fell_backward | unable_to_lift | diverged
+    strategy: str  # momentum | stabilisation | none
+    stays_up: bool
+    fall_direction: str  # forward | backward | down | "" (after success; not part of the label)
+    metrics: dict[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Outcome:
+        return cls(d["label"], d["strategy"], d["stays_up"], d["fall_direction"], dict(d["metrics"]))
+
+
+@dataclass(frozen=True)
+class Result:
+    trajectory: Trajectory | None
+    outcome: Outcome
+
+
+def _per_synergy(values: Sequence[float] | Mapping[int, float] | None, n: int, name: str) -> list[float] | None:
+    if values is None:
+        return None
+    if isinstance(values, Mapping):
+        out = [float("nan")] * n
+        for k, v in values.items():
+            if not isinstance(k, int) or not 1 <= k <= n:
+                raise _core.SynstandError(f"{name}: synergy {k!r} does not exist (the model has synergies 1..{n})")
+            out[k - 1] = float(v)
+        return out
+    vals = [float(v) for v in values]
+    if len(vals) != n:
+        raise _core.SynstandError(f"{name}: {len(vals)} values given, the model has {n} synergies")
+    return vals
+
+
+def simulate(
+    model: Model,
+    onset_shifts_s: Sequence[float] | Mapping[int, float] | None = None,
+    amplitude_scales: Sequence[float] | Mapping[int, float] | None = None,
+    duration_s: float = 3.0,
+    record: bool = True,
+) -> Result:
+    """Run the model. Shifts δ_j (s) and scales α_j: one per synergy, or {synergy number: value}."""
+    n = model.n_synergies
+    traj, outcome = _core.simulate(
+        model.core,
+        _per_synergy(onset_shifts_s, n, "onset_shifts_s"),
+        _per_synergy(amplitude_scales, n, "amplitude_scales"),
+        float(duration_s),
+        record,
+    )
+    return Result(Trajectory(**traj) if traj is not None else None, Outcome.from_dict(outcome))
