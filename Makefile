@@ -1,0 +1,44 @@
+# synstand: every target does its own set-up from a fresh clone.
+PY      ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.synstand-installed
+
+.PHONY: setup demo test test-rust test-python bench nominal clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+
+# Install the Python dependencies (pinned in pyproject.toml) and build the Rust extension.
+$(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates models -type f -not -path '*/target/*' 2>/dev/null)
+	$(BIN)/pip install --quiet "maturin>=1.7,<2" "pytest>=8,<10" "mujoco>=3.2,<5"
+	$(BIN)/pip install --quiet -e . --no-build-isolation 2>/dev/null || $(BIN)/pip install --quiet -e .
+	VIRTUAL_ENV=$(CURDIR)/$(VENV) $(BIN)/maturin develop --release --quiet
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+## The main job: the paper's Fig. 8 experiment (δ3 ∈ {−100, −50, 0, 50, 100} ms).
+demo: setup
+	$(BIN)/synstand fig8 sweeps/paper_fig8.toml --out out
+
+## Every test: Rust (cargo test) and Python (pytest).
+test: setup test-rust test-python
+
+test-rust:
+	cargo test --workspace --exclude synstand-py --release
+
+test-python: setup
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	cargo bench -p synstand-core --bench engine
+	$(BIN)/python benchmarks/bench_simulate.py
+
+## Regenerate the reference motion and nominal synergies (models/), reproducibly.
+nominal: setup
+	$(BIN)/python -m synstand.nominal --out models
+
+clean:
+	rm -rf $(VENV) target out

@@ -1,0 +1,3 @@
+from synstand.cli import run
+
+run()
