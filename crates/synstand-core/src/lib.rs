@@ -20,6 +20,7 @@ pub mod postural;
 pub mod reference;
 pub mod sim;
 pub mod skeletal;
+pub mod sweep;
 pub mod synergy;
 
 pub use error::{ModelError, Result};
