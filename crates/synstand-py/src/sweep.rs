@@ -1,6 +1,182 @@
-//! Sweep bindings (filled in by the sweep engine).
-use pyo3::prelude::*;
+//! Sweep bindings: `SweepEngine` wraps a core [`Plan`] and a local rayon pool of the
+//! requested size. Points run with the GIL released, in sub-batches with a Ctrl-C check
+//! between them; results come back as numpy columns in point order.
 
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use synstand_core::outcome::{Label, METRIC_NAMES};
+use synstand_core::sweep::{self, Block, Plan, PointResult};
+
+use crate::{err, PyModel};
+
+#[pyclass(name = "SweepEngine", module = "synstand._core", frozen)]
+pub struct PySweepEngine {
+    plan: Plan,
+    pool: rayon::ThreadPool,
+    threads: usize,
+}
+
+fn value_err(msg: String) -> PyErr {
+    crate::SynstandError::new_err(msg)
+}
+
+impl PySweepEngine {
+    fn run_points<'py>(&self, py: Python<'py>, points: Vec<u64>) -> PyResult<Bound<'py, PyDict>> {
+        // Sub-batches: a Ctrl-C check between them (a few points per thread each).
+        let batch = (self.threads * 4).max(8);
+        let mut results: Vec<PointResult> = Vec::with_capacity(points.len());
+        for part in points.chunks(batch) {
+            let r = py.detach(|| self.plan.run(part, &self.pool)).map_err(err)?;
+            results.extend(r);
+            py.check_signals()?;
+        }
+        let n = results.len();
+        let k = self.plan.n_axes();
+        let mut values = Vec::with_capacity(n * k);
+        for r in &results {
+            values.extend(self.plan.point_values(r.point).map_err(err)?);
+        }
+        let d = PyDict::new(py);
+        d.set_item("point_index", results.iter().map(|r| r.point).collect::<Vec<u64>>().into_pyarray(py))?;
+        d.set_item("values", Array2::from_shape_vec((n, k), values).map_err(|e| value_err(e.to_string()))?.into_pyarray(py))?;
+        d.set_item("label", results.iter().map(|r| sweep::label_code(r.outcome.label)).collect::<Vec<u8>>().into_pyarray(py))?;
+        d.set_item("strategy", results.iter().map(|r| sweep::strategy_code(r.outcome.strategy)).collect::<Vec<u8>>().into_pyarray(py))?;
+        d.set_item("stays_up", results.iter().map(|r| r.outcome.stays_up).collect::<Vec<bool>>().into_pyarray(py))?;
+        d.set_item(
+            "fall_direction",
+            results.iter().map(|r| sweep::fall_direction_code(r.outcome.fall_direction)).collect::<Vec<u8>>().into_pyarray(py),
+        )?;
+        let nm = METRIC_NAMES.len();
+        let metrics: Vec<f64> = results.iter().flat_map(|r| r.outcome.metrics).collect();
+        d.set_item("metrics", Array2::from_shape_vec((n, nm), metrics).map_err(|e| value_err(e.to_string()))?.into_pyarray(py))?;
+        d.set_item("run_id", results.iter().map(|r| sweep::hex(&r.run_id)).collect::<Vec<String>>())?;
+        Ok(d)
+    }
+}
+
+#[pymethods]
+impl PySweepEngine {
+    /// blocks: [(paths, values (rows, len(paths)))]; the points are their cartesian product,
+    /// the last block fastest. duration_s None = the model's own. threads ≥ 1.
+    #[new]
+    #[pyo3(signature = (model, blocks, duration_s=None, threads=1))]
+    fn new(model: &PyModel, blocks: Vec<(Vec<String>, PyReadonlyArray2<f64>)>, duration_s: Option<f64>, threads: usize) -> PyResult<Self> {
+        if threads == 0 {
+            return Err(value_err("threads = 0 is out of range: allowed ≥ 1".into()));
+        }
+        let mut bs = Vec::with_capacity(blocks.len());
+        for (paths, vals) in blocks {
+            let a = vals.as_array();
+            if a.ncols() != paths.len() {
+                return Err(value_err(format!("block {paths:?}: values have {} columns, expected {}", a.ncols(), paths.len())));
+            }
+            bs.push(Block { paths, values: a.iter().copied().collect() });
+        }
+        let plan = Plan::new(model.inner.clone(), bs, duration_s).map_err(err)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("synstand-sweep-{i}"))
+            .build()
+            .map_err(|e| value_err(format!("cannot start {threads} threads: {e}")))?;
+        Ok(PySweepEngine { plan, pool, threads })
+    }
+
+    #[getter]
+    fn n_points(&self) -> u64 {
+        self.plan.n_points()
+    }
+
+    #[getter]
+    fn axis_paths(&self) -> Vec<String> {
+        self.plan.axis_paths()
+    }
+
+    #[getter]
+    fn threads(&self) -> usize {
+        self.threads
+    }
+
+    #[getter]
+    fn duration_s(&self) -> f64 {
+        self.plan.duration_s()
+    }
+
+    /// Run points start..end (one chunk). Returns numpy columns in point order.
+    fn run<'py>(&self, py: Python<'py>, start: u64, end: u64) -> PyResult<Bound<'py, PyDict>> {
+        if start > end || end > self.plan.n_points() {
+            return Err(value_err(format!("points {start}..{end}: allowed within 0..{}", self.plan.n_points())));
+        }
+        self.run_points(py, (start..end).collect())
+    }
+
+    /// Run the given point indices (e.g. a timing probe), results in the given order.
+    fn run_indices<'py>(&self, py: Python<'py>, indices: PyReadonlyArray1<u64>) -> PyResult<Bound<'py, PyDict>> {
+        let idx: Vec<u64> = indices.as_array().iter().copied().collect();
+        if let Some(i) = idx.iter().find(|i| **i >= self.plan.n_points()) {
+            return Err(value_err(format!("point {i} out of range: the sweep has {} points", self.plan.n_points())));
+        }
+        self.run_points(py, idx)
+    }
+
+    /// Validate every point's model (cross-field constraints), in parallel.
+    fn check(&self, py: Python<'_>) -> PyResult<()> {
+        py.detach(|| self.plan.check(&self.pool)).map_err(err)
+    }
+
+    /// Axis values of points start..end, (n, n_axes).
+    fn point_values<'py>(&self, py: Python<'py>, start: u64, end: u64) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let k = self.plan.n_axes();
+        let mut v = Vec::new();
+        for i in start..end {
+            v.extend(self.plan.point_values(i).map_err(err)?);
+        }
+        Ok(Array2::from_shape_vec(((end - start) as usize, k), v).map_err(|e| value_err(e.to_string()))?.into_pyarray(py))
+    }
+
+    /// The model of one point (as `synstand._core.Model`).
+    fn model_at(&self, i: u64) -> PyResult<PyModel> {
+        self.plan.model_at(i).map(|inner| PyModel { inner }).map_err(err)
+    }
+
+    /// Downsampled trajectories of the given points (every `stride`-th 1 ms row and the last):
+    /// {point_index (R,), t (R,), q (R, 4), com (R, 2)} stacked over points, in the given order.
+    fn trajectories<'py>(&self, py: Python<'py>, indices: PyReadonlyArray1<u64>, stride: usize) -> PyResult<Bound<'py, PyDict>> {
+        let idx: Vec<u64> = indices.as_array().iter().copied().collect();
+        let trs = py.detach(|| {
+            use rayon::prelude::*;
+            self.pool.install(|| idx.par_iter().map(|&i| self.plan.trajectory(i, stride).map(|(_, t)| (i, t))).collect::<Result<Vec<_>, _>>())
+        });
+        let trs = trs.map_err(err)?;
+        let (mut pi, mut t, mut q, mut com) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (i, tr) in &trs {
+            pi.extend(std::iter::repeat_n(*i, tr.t.len()));
+            t.extend_from_slice(&tr.t);
+            q.extend_from_slice(&tr.q);
+            com.extend_from_slice(&tr.com);
+        }
+        let r = t.len();
+        let d = PyDict::new(py);
+        d.set_item("point_index", pi.into_pyarray(py))?;
+        d.set_item("t", t.into_pyarray(py))?;
+        d.set_item("q", Array2::from_shape_vec((r, 4), q).map_err(|e| value_err(e.to_string()))?.into_pyarray(py))?;
+        d.set_item("com", Array2::from_shape_vec((r, 2), com).map_err(|e| value_err(e.to_string()))?.into_pyarray(py))?;
+        Ok(d)
+    }
+}
+
+/// Stable digest of a whole model (structure, every value, engine version), hex.
+#[pyfunction]
+fn model_digest(model: &PyModel) -> PyResult<String> {
+    sweep::model_digest(&model.inner).map_err(err)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySweepEngine>()?;
+    m.add_function(wrap_pyfunction!(model_digest, m)?)?;
+    m.add("LABEL_NAMES", Label::ALL.iter().map(|l| l.as_str()).collect::<Vec<_>>())?;
+    m.add("STRATEGY_NAMES", sweep::STRATEGIES.iter().map(|s| s.as_str()).collect::<Vec<_>>())?;
+    m.add("FALL_DIRECTIONS", sweep::FALL_DIRECTIONS.to_vec())?;
     Ok(())
 }
