@@ -1,0 +1,213 @@
+//! Delayed PID postural control, PAPER.md eqs. (13)–(14): the controller acts exactly λ
+//! after a step in the error — on the delay line at RK4 stage times, and end to end in a
+//! simulation with λ = 0.1 s and a step in the reference.
+
+mod common;
+
+use synstand_core::model::{Model, Reference};
+use synstand_core::postural::{postural_torque, DelayLine};
+use synstand_core::reference;
+use synstand_core::sim::simulate;
+use synstand_core::skeletal::Vec4;
+use synstand_core::Engine;
+
+const H: f64 = 1e-3;
+
+fn pd_only() -> synstand_core::model::Postural {
+    let mut p = Model::default().postural;
+    p.enabled = true;
+    p.kp_nm_per_rad = synstand_core::model::PerJoint::from_arr([100.0, 200.0, 300.0, 400.0]);
+    p.ki_nm_per_rad_s = synstand_core::model::PerJoint::from_arr([0.0; 4]);
+    p.kd_nms_per_rad = synstand_core::model::PerJoint::from_arr([0.0; 4]);
+    p.derivative_filter_hz = 0.0;
+    p.torque_min_nm = -1e5;
+    p.torque_max_nm = 1e5;
+    p
+}
+
+#[test]
+fn delay_line_samples_interpolates_and_holds() {
+    let mut d = DelayLine::new(0.0, H, 10);
+    for n in 0..10 {
+        d.push(Vec4::repeat(n as f64), Vec4::repeat(-(n as f64)));
+    }
+    for n in 0..10 {
+        assert_eq!(d.at(n as f64 * H), (Vec4::repeat(n as f64), Vec4::repeat(-(n as f64))));
+    }
+    let (q, qd) = d.at(3.25 * H);
+    assert!((q[0] - 3.25).abs() < 1e-9 && (qd[2] + 3.25).abs() < 1e-9);
+    assert_eq!(d.at(-0.05).0, Vec4::repeat(0.0), "before the start: the initial error");
+    assert_eq!(d.at(1.0).0, Vec4::repeat(9.0), "after the last sample: the last one");
+}
+
+#[test]
+fn step_in_the_error_acts_exactly_lambda_later_at_stage_times() {
+    // Error samples at the accepted steps: 0 up to t_s − h, Δ from t_s on (the step happens
+    // inside (t_s − h, t_s]). λ = 100 steps. The controller's input at a stage time t is the
+    // error at t − λ, linear between samples: nothing until t_s − h + λ, all of it from t_s + λ.
+    let lambda_steps = 100;
+    let lambda = lambda_steps as f64 * H;
+    let n_s = 400;
+    let t_s = n_s as f64 * H;
+    let delta = Vec4::new(0.01, -0.02, 0.03, -0.04);
+    let p = pd_only();
+    let mut d = DelayLine::new(0.0, H, 1000);
+    for n in 0..1000 {
+        d.push(if n >= n_s { delta } else { Vec4::zeros() }, Vec4::zeros());
+    }
+    let kp = Vec4::from(p.kp_nm_per_rad.arr());
+    let torque_at = |t: f64| {
+        let (dq, dqd) = d.at(t - lambda);
+        postural_torque(&p, &dq, &dqd, &Vec4::zeros(), &Vec4::zeros()).torque
+    };
+    // RK4 stage times of every step n: t_n, t_n + h/2, t_n + h.
+    for n in 0..900 {
+        let t = n as f64 * H;
+        for (s, ts) in [(0.0, t), (0.5, t + 0.5 * H), (1.0, t + H)] {
+            let tau = torque_at(ts);
+            let k_stage = n as f64 + s; // stage time in steps
+            let expect_fraction = ((k_stage - (n_s + lambda_steps - 1) as f64).clamp(0.0, 1.0)).min(1.0);
+            let expect = kp.component_mul(&delta) * expect_fraction;
+            assert!((tau - expect).abs().max() < 1e-9, "step {n} stage {s}: {tau:?} vs {expect:?}");
+        }
+    }
+    // In particular: unchanged just before t_s + λ − h, the full step exactly at t_s + λ.
+    assert_eq!(torque_at(t_s + lambda - H), Vec4::zeros());
+    assert_eq!(torque_at(t_s + lambda), kp.component_mul(&delta));
+}
+
+#[test]
+fn pid_terms_clip_and_anti_windup() {
+    let mut p = pd_only();
+    p.ki_nm_per_rad_s = synstand_core::model::PerJoint::from_arr([10.0, 20.0, 30.0, 40.0]);
+    p.kd_nms_per_rad = synstand_core::model::PerJoint::from_arr([1.0, 2.0, 3.0, 4.0]);
+    let (dq, dqd, integ) = (Vec4::new(0.1, -0.1, 0.2, 0.0), Vec4::new(1.0, 2.0, -1.0, 0.5), Vec4::new(0.01, 0.02, -0.03, 0.04));
+    let o = postural_torque(&p, &dq, &dqd, &integ, &Vec4::zeros());
+    for k in 0..4 {
+        let expect = p.kp_nm_per_rad.arr()[k] * dq[k] + p.ki_nm_per_rad_s.arr()[k] * integ[k] + p.kd_nms_per_rad.arr()[k] * dqd[k];
+        assert!((o.torque[k] - expect).abs() < 1e-12);
+        assert_eq!(o.integral_rate[k], dq[k]);
+        assert!(!o.clipped[k]);
+    }
+    // Clipped to [τ_min, τ_max]; while clipped in the direction of the error, the integral stops.
+    p.torque_min_nm = -5.0;
+    p.torque_max_nm = 5.0;
+    p.anti_windup = true;
+    let dq = Vec4::new(1.0, -1.0, 0.001, -1.0);
+    let o = postural_torque(&p, &dq, &Vec4::zeros(), &Vec4::zeros(), &Vec4::zeros());
+    assert_eq!(o.torque, Vec4::new(5.0, -5.0, 0.3, -5.0));
+    assert_eq!(o.clipped, [true, true, false, true]);
+    assert_eq!(o.integral_rate, Vec4::new(0.0, 0.0, 0.001, 0.0));
+    p.anti_windup = false;
+    let o = postural_torque(&p, &dq, &Vec4::zeros(), &Vec4::zeros(), &Vec4::zeros());
+    assert_eq!(o.integral_rate, dq);
+    // Disabled: nothing.
+    p.enabled = false;
+    let o = postural_torque(&p, &dq, &Vec4::repeat(1.0), &Vec4::repeat(1.0), &Vec4::zeros());
+    assert_eq!(o.torque, Vec4::zeros());
+    assert_eq!(o.integral_rate, Vec4::zeros());
+}
+
+#[test]
+fn derivative_filter_is_first_order() {
+    let mut p = pd_only();
+    p.kd_nms_per_rad = synstand_core::model::PerJoint::from_arr([10.0; 4]);
+    p.derivative_filter_hz = 5.0;
+    let wc = 2.0 * std::f64::consts::PI * 5.0;
+    let (dqd, filt) = (Vec4::new(1.0, -1.0, 0.5, 0.0), Vec4::new(0.2, 0.1, 0.5, -0.3));
+    let o = postural_torque(&p, &Vec4::zeros(), &dqd, &Vec4::zeros(), &filt);
+    for k in 0..4 {
+        assert!((o.filter_rate[k] - wc * (dqd[k] - filt[k])).abs() < 1e-12);
+        assert!((o.torque[k] - 10.0 * filt[k]).abs() < 1e-12, "the D term uses the filtered error");
+    }
+}
+
+/// The model's reference resampled at the simulation step, optionally with a step of
+/// `delta` in the knee angle from sample `n_s` on (velocities unchanged: a pure angle step).
+fn resampled_reference(m: &Model, n_s: Option<usize>, delta: f64) -> Reference {
+    let n = 3501;
+    let mut r = Reference { t0_s: 0.0, dt_s: H, q_rad: Vec::with_capacity(n), qd_radps: Vec::with_capacity(n) };
+    for i in 0..n {
+        let (q, qd) = reference::sample(&m.reference, i as f64 * H);
+        let mut q: [f64; 4] = q.into();
+        if n_s.is_some_and(|s| i >= s) {
+            q[1] += delta;
+        }
+        r.q_rad.push(q);
+        r.qd_radps.push(qd.into());
+    }
+    r
+}
+
+#[test]
+fn end_to_end_the_postural_torque_changes_exactly_lambda_after_a_reference_step() {
+    let mut base = Model::default();
+    base.set_param("postural.delay_s", 0.1).unwrap();
+    base.set_param("postural.enabled", 1.0).unwrap();
+    // Unclipped, so that the step shows in the torque whatever the run does.
+    base.set_param("postural.torque_min_nm", -1e5).unwrap();
+    base.set_param("postural.torque_max_nm", 1e5).unwrap();
+    // The impedance must not see the reference (the default form does not; force it).
+    base.set_choice("impedance.form", "own_posture").unwrap();
+    let (n_s, delta) = (700usize, 0.05);
+    let t_step = n_s as f64 * H;
+    let mut a = base.clone();
+    a.reference = resampled_reference(&base, None, 0.0);
+    let mut b = base.clone();
+    b.reference = resampled_reference(&base, Some(n_s), delta);
+    let (ea, eb) = (Engine::new(a), Engine::new(b));
+    let ta = simulate(&ea, Some(1.0), true).trajectory.unwrap();
+    let tb = simulate(&eb, Some(1.0), true).trajectory.unwrap();
+    let lambda_rows = 100;
+    let first = n_s + lambda_rows; // row at t_step + λ
+    assert!(ta.len() > first + 1 && tb.len() > first + 1, "the runs must last past t_step + λ");
+    // The reference itself steps at t_step (seen by the recorded reference, no delay).
+    assert_eq!(tb.reference_q[4 * (n_s - 1) + 1], ta.reference_q[4 * (n_s - 1) + 1]);
+    assert!((tb.reference_q[4 * n_s + 1] - ta.reference_q[4 * n_s + 1] - delta).abs() < 1e-12);
+    // Everything is bitwise unchanged until t_step + λ …
+    for i in 0..first {
+        for k in 0..4 {
+            assert_eq!(ta.torque_postural[4 * i + k], tb.torque_postural[4 * i + k], "row {i} (t = {}) joint {k}", ta.t[i]);
+            assert_eq!(ta.q[4 * i + k], tb.q[4 * i + k], "row {i}");
+        }
+    }
+    // … and at t_step + λ the knee torque has moved by K_P,knee · Δ (the other joints by
+    // next to nothing: the body has only just started to feel the half-step of the last stages).
+    assert!((ta.t[first] - (t_step + 0.1)).abs() < 1e-12);
+    let kp_knee = eb.model.postural.kp_nm_per_rad.knee;
+    let d_knee = tb.torque_postural[4 * first + 1] - ta.torque_postural[4 * first + 1];
+    println!("Δτ_knee at t_step + λ: {d_knee} (K_P Δ = {})", kp_knee * delta);
+    assert!((d_knee - kp_knee * delta).abs() < 0.01 * kp_knee * delta, "Δτ_knee {d_knee} vs K_P Δ {}", kp_knee * delta);
+    for k in [0, 2, 3] {
+        let d = tb.torque_postural[4 * first + k] - ta.torque_postural[4 * first + k];
+        assert!(d.abs() < 0.01 * kp_knee * delta, "joint {k}: {d}");
+    }
+}
+
+#[test]
+fn without_delay_the_controller_acts_at_once() {
+    let mut base = Model::default();
+    base.set_param("postural.delay_s", 0.0).unwrap();
+    // P only: the D term would also see the reference's Hermite slope inside the step interval.
+    for j in ["ankle", "knee", "hip", "trunk"] {
+        base.set_param(&format!("postural.kd_nms_per_rad.{j}"), 0.0).unwrap();
+        base.set_param(&format!("postural.ki_nm_per_rad_s.{j}"), 0.0).unwrap();
+    }
+    base.set_param("postural.torque_min_nm", -1e5).unwrap();
+    base.set_param("postural.torque_max_nm", 1e5).unwrap();
+    base.set_choice("impedance.form", "own_posture").unwrap();
+    let n_s = 700usize;
+    let mut a = base.clone();
+    a.reference = resampled_reference(&base, None, 0.0);
+    let mut b = base.clone();
+    b.reference = resampled_reference(&base, Some(n_s), 0.05);
+    let ta = simulate(&Engine::new(a), Some(0.8), true).trajectory.unwrap();
+    let tb = simulate(&Engine::new(b), Some(0.8), true).trajectory.unwrap();
+    for i in 0..n_s - 1 {
+        assert_eq!(ta.torque_postural[4 * i + 1], tb.torque_postural[4 * i + 1], "row {i}");
+    }
+    let d = tb.torque_postural[4 * n_s + 1] - ta.torque_postural[4 * n_s + 1];
+    let kp = base.postural.kp_nm_per_rad.knee;
+    println!("no delay: Δτ_knee at t_step: {d} (K_P Δ = {})", kp * 0.05);
+    assert!((d - kp * 0.05).abs() < 0.01 * kp * 0.05, "{d} vs {}", kp * 0.05);
+}
