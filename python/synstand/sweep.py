@@ -53,6 +53,7 @@ import json
 import math
 import os
 import platform
+import signal
 import sys
 import time
 import tomllib
@@ -83,6 +84,9 @@ PAPER_AXIS = "synergy.3.onset_shift_s"
 PAPER_VALUES = (-0.10, -0.05, 0.0, 0.05, 0.10)
 
 DEFAULT_CHUNK_SIZE = 512
+#: Test hook: kill -9 this process right before renaming the file of this name into place
+#: (its temp file written and fsynced): the worst moment for a crash.
+_CRASH_BEFORE_RENAME = os.environ.get("_SYNSTAND_CRASH_BEFORE_RENAME", "")
 FORMAT_VERSION = 1
 _SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description"}
 _DESIGN_KEYS = {"kind", "n", "seed"}
@@ -264,7 +268,7 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             b = _check_value(base, f"{where}.stop", p, v["stop"])
             if num > 1 and a == b:
                 raise _err(where, f"start = stop = {a} with num = {num}: repeated values")
-            vals = np.linspace(a, b, num)
+            vals = _linspace(a, b, num)
             for i, x in enumerate(vals):
                 _check_value(base, f"{where}[{i}]", p, float(x))
             blocks.append(([p], vals.reshape(-1, 1)))
@@ -326,6 +330,18 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         path=path, text=text, name=name, duration_s=duration, model_path=model_path, set=sets, seed=seed,
         chunk_size=chunk, blocks=blocks, design=design, traj_points=sorted(set(pts)), traj_every=every, traj_stride=stride,
     )
+
+
+def _linspace(a: float, b: float, num: int) -> np.ndarray:
+    """np.linspace rounded to 12 significant digits of the range's scale, so that
+    {start = -0.175, stop = 0.175, num = 15} holds exactly 0.0, -0.05, … (the decimals a
+    reader expects), not 2.8e-17 or -0.04999999999999999."""
+    v = np.linspace(a, b, num)
+    scale = max(abs(a), abs(b))
+    if scale > 0:
+        v = np.round(v, max(0, 12 - int(np.floor(np.log10(scale)))))
+    v[0], v[-1] = a, b
+    return v + 0.0  # no -0.0
 
 
 def _design(kind: str, n: int, seed: int, axes: list[tuple[str, float, float]]) -> np.ndarray:
@@ -438,6 +454,8 @@ def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
             os.fsync(fd)
         finally:
             os.close(fd)
+        if _CRASH_BEFORE_RENAME and _CRASH_BEFORE_RENAME == path.name:  # crash tests only
+            os.kill(os.getpid(), signal.SIGKILL)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
