@@ -62,11 +62,13 @@ pub fn solve_activations(b_map: &Mat4x12, b: &Vec4, target: &Vec12, weights: &Ve
         if f.abs().max() <= 1e-10 * scale {
             return ActivationSolution { activation: m, residual: f, feasible: true, iterations: it };
         }
-        // Generalised Hessian of the dual: −B_F W⁻¹ B_Fᵀ over the unclipped muscles.
+        // Generalised Hessian of the dual: −B_F W⁻¹ B_Fᵀ over the unclipped muscles (a
+        // muscle exactly at a bound counts as free: the other element of the generalised
+        // Jacobian, which keeps the start at m̂ on a bound from being degenerate).
         let mut h = Matrix4::<f64>::zeros();
         for i in 0..12 {
             let u = target[i] - winv[i] * b_map.column(i).dot(&nu);
-            if u > lo[i] && u < hi[i] {
+            if u >= lo[i] && u <= hi[i] {
                 let c = b_map.column(i);
                 h += c * c.transpose() * winv[i];
             }

@@ -1,0 +1,238 @@
+"""Derive the default model's reference motion and nominal synergy set, reproducibly.
+
+`python -m synstand.nominal --out models` (or `make nominal`) regenerates
+`models/reference_motion.csv` and `models/nominal_synergies.toml` and updates their hashes in
+`models/default.toml`. The chain (issue 2, item 6; PAPER.md §5):
+
+1. reference motion: optimised smooth sit-to-stand (`reference_design`);
+2. inverse dynamics along it: the joint torques needed, with joint resistance and chair;
+3. the torques the closed loop itself adds along the reference are subtracted: the
+   intrinsic impedance (for `own_posture`: −K(θ̂ − θ̂_slow) − B θ̂̇, a drag the muscles must
+   overcome) and postural control (zero: no tracking error on the reference);
+4. activations by the static optimisation of eq. (15) (min Σ m², exact torque equality);
+5. NMF (scikit-learn) with N synergies → W, C; trapezoid fits of C;
+6. a torque-aware refit: W and the trapezoid times adjusted by bounded least squares so that
+   the synergies' muscle torques along the reference match the needed ones (trapezoids alone
+   miss them by up to ±25 N·m, MODEL.md) — what remains is left to feedback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+from sklearn.decomposition import NMF
+
+from synstand import _core
+from synstand.model import Model
+from synstand.reference_design import DesignTargets, ReferenceDesign
+
+JOINTS = ("ankle", "knee", "hip", "trunk")
+REF_DT_S = 0.005
+
+
+@dataclass
+class Fit:
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau_needed: np.ndarray  # inverse dynamics (all actuators)
+    tau_feedback: np.ndarray  # impedance along the reference
+    activation: np.ndarray  # static optimisation (T, 12)
+    W: np.ndarray  # (12, N)
+    trapezoids: list[dict]
+
+
+def reference_motion(model: Model, targets: DesignTargets = DesignTargets(), maxiter: int = 300):
+    design = ReferenceDesign(model, targets, dt_s=0.02)
+    x = design.optimise(maxiter=maxiter)
+    t = np.round(np.arange(0.0, targets.duration_s + 1e-9, REF_DT_S), 6)
+    q, qd, qdd = design.evaluate(x, t)
+    return t, q, qd, qdd
+
+
+def impedance_along(model: Model, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """τ_imp the closed loop produces when the body follows (q, qd) exactly."""
+    form = dict(model.choices())["impedance.form"]
+    if form != "own_posture":
+        return np.zeros_like(q)  # `reference`: zero on the reference; `none`: off
+    k = np.array([model.get(f"impedance.stiffness_nm_per_rad.{j}") for j in JOINTS])
+    b = np.array([model.get(f"impedance.damping_nms_per_rad.{j}") for j in JOINTS])
+    tc = model.get("impedance.posture_time_constant_s")
+    # θ_slow' = (θ − θ_slow)/T, integrated exactly for piecewise-linear θ on the fine grid.
+    slow = np.empty_like(q)
+    slow[0] = q[0]
+    for i in range(1, len(t)):
+        h = t[i] - t[i - 1]
+        a = np.exp(-h / tc)
+        dq = (q[i] - q[i - 1]) / h
+        slow[i] = q[i] - dq * tc + (slow[i - 1] - q[i - 1] + dq * tc) * a
+    return -k * (q - slow) - b * qd
+
+
+def static_activations(model: Model, q, qd, tau_muscle):
+    b_map, tau_pe = model.muscle_torque_map(q, qd)
+    n = len(q)
+    return _core.solve_activation_frames(b_map, tau_muscle - tau_pe, np.zeros((n, 12)), np.ones(12), np.zeros(12), np.ones(12))
+
+
+def trapezoid(t: np.ndarray, onset, rise_end, plateau_end, offset, amplitude) -> np.ndarray:
+    """Same law as the Rust core (synergy.rs)."""
+    c = np.zeros_like(t)
+    rise = (t >= onset) & (t < rise_end)
+    c[rise] = amplitude * (t[rise] - onset) / max(rise_end - onset, 1e-12)
+    c[(t >= rise_end) & (t <= plateau_end)] = amplitude
+    fall = (t > plateau_end) & (t < offset)
+    c[fall] = amplitude * (offset - t[fall]) / max(offset - plateau_end, 1e-12)
+    return c
+
+
+def _trap_from(p: np.ndarray) -> tuple[float, float, float, float]:
+    onset, rise, plateau, fall = p
+    return onset, onset + rise, onset + rise + plateau, onset + rise + plateau + fall
+
+
+def fit_trapezoid_times(t: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Bounded least squares of a trapezoid to c: (onset, rise, plateau, fall durations, amplitude)."""
+    amp0 = c.max()
+    above = np.flatnonzero(c > 0.5 * amp0)
+    t_on, t_off = t[above[0]], t[above[-1]]
+    x0 = np.array([t_on - 0.1, 0.2, max(t_off - t_on - 0.2, 0.05), 0.2, amp0])
+    span = t[-1] - t[0]
+
+    def res(p):
+        return trapezoid(t, *_trap_from(p[:4]), p[4]) - c
+
+    lo = [t[0] - 2.0, 0.01, 0.0, 0.01, 0.0]
+    hi = [t[-1], span, span + 4.0, span, 10.0]
+    x0 = np.clip(x0, np.array(lo) + 1e-6, np.array(hi) - 1e-6)
+    return least_squares(res, x0, bounds=(lo, hi)).x
+
+
+def nmf(m: np.ndarray, n: int, seed: int, restarts: int = 20) -> tuple[np.ndarray, np.ndarray, float]:
+    """W (12, n) with unit-max columns, C (n, T), R² (uncentred VAF); best of `restarts`."""
+    best = None
+    for r in range(restarts):
+        model = NMF(n_components=n, init="random", random_state=seed + r, max_iter=3000, tol=1e-7)
+        w = model.fit_transform(m)  # m: (muscles, samples)
+        err = np.sum((m - w @ model.components_) ** 2)
+        if best is None or err < best[0]:
+            best = (err, w, model.components_)
+    err, w, c = best
+    scale = w.max(axis=0)
+    scale[scale == 0] = 1.0
+    return w / scale, c * scale[:, None], 1.0 - err / np.sum(m**2)
+
+
+def refit(model: Model, t, q, qd, tau_target, W, traps, effort_weight=0.02, torque_scale=(10.0, 30.0, 30.0, 15.0)):
+    """Adjust W and trapezoids so that muscle torques along the reference match tau_target."""
+    b_map, tau_pe = model.muscle_torque_map(q, qd)
+    n = W.shape[1]
+    scale = np.asarray(torque_scale)
+
+    def unpack(x):
+        w = x[: 12 * n].reshape(12, n)
+        p = x[12 * n :].reshape(n, 5)
+        return w, p
+
+    def activations(x):
+        w, p = unpack(x)
+        c = np.stack([trapezoid(t, *_trap_from(p[j, :4]), p[j, 4]) for j in range(n)])
+        return np.clip(w @ c, 0.0, 1.0)
+
+    def res(x):
+        m = activations(x)
+        tau = np.einsum("tkm,mt->tk", b_map, m) + tau_pe
+        return np.concatenate([((tau - tau_target) / scale).ravel(), effort_weight * m.ravel()])
+
+    x0 = np.concatenate([W.ravel(), np.asarray(traps).ravel()])
+    lo = np.concatenate([np.zeros(12 * n), np.tile([t[0] - 2.0, 0.01, 0.0, 0.01, 0.0], n)])
+    hi = np.concatenate([np.full(12 * n, 2.0), np.tile([t[-1], 3.0, 8.0, 3.0, 10.0], n)])
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
+    w, p = unpack(sol.x)
+    return w, p, activations(sol.x)
+
+
+def derive(model: Model, n_synergies: int = 4, seed: int = 0, maxiter: int = 300) -> Fit:
+    t, q, qd, qdd = reference_motion(model, maxiter=maxiter)
+    inv = model.inverse_dynamics(q, qd, qdd)
+    tau_fb = impedance_along(model, t, q, qd)
+    tau_target = inv.torque - tau_fb
+    m, residual, feasible = static_activations(model, q, qd, tau_target)
+    # NMF on 10 ms samples.
+    step = int(round(0.01 / REF_DT_S))
+    W, C, r2 = nmf(m[::step].T, n_synergies, seed)
+    tt = t[::step]
+    traps = [fit_trapezoid_times(tt, C[j]) for j in range(n_synergies)]
+    # Order the synergies by onset (the paper numbers them in activation order).
+    order = np.argsort([p[0] for p in traps])
+    W, traps = W[:, order], [traps[j] for j in order]
+    W2, P2, m_fit = refit(model, tt, q[::step], qd[::step], tau_target[::step], W, traps)
+    trapezoids = []
+    for j in range(n_synergies):
+        on, re_, pe, off = _trap_from(P2[j, :4])
+        amp = P2[j, 4] * W2[:, j].max()
+        trapezoids.append(dict(onset_s=on, rise_end_s=re_, plateau_end_s=pe, offset_s=off, amplitude=amp))
+        if W2[:, j].max() > 0:
+            W2[:, j] /= W2[:, j].max()
+    return Fit(t, q, qd, qdd, inv.torque, tau_fb, m, W2, trapezoids)
+
+
+def write_reference_csv(path: Path, t, q, qd) -> None:
+    cols = ["t_s"] + [f"q_{j}_rad" for j in JOINTS] + [f"qd_{j}_radps" for j in JOINTS]
+    lines = [",".join(cols)]
+    for i in range(len(t)):
+        lines.append(",".join([f"{t[i]:.3f}"] + [f"{v:.9f}" for v in q[i]] + [f"{v:.9f}" for v in qd[i]]))
+    path.write_text("# reference sit-to-stand motion of the synstand reference subject (synstand.nominal)\n" + "\n".join(lines) + "\n")
+
+
+def write_synergy_toml(path: Path, W: np.ndarray, trapezoids: list[dict], provenance: dict) -> None:
+    out = ["[provenance]"]
+    for k, v in provenance.items():
+        out.append(f"{k} = {v!r}" if not isinstance(v, str) else f'{k} = "{v}"')
+    for j, tr in enumerate(trapezoids):
+        weights = ", ".join(f"{name} = {W[i, j]:.6f}" for i, name in enumerate(_core.MUSCLE_NAMES) if W[i, j] > 1e-6)
+        trap = ", ".join(f"{k} = {tr[k]:.6f}" for k in ("onset_s", "rise_end_s", "plateau_end_s", "offset_s", "amplitude"))
+        out += ["", f"[[synergy]]  # S{j + 1}", f"weights = {{ {weights} }}", f"trapezoid = {{ {trap} }}"]
+    path.write_text("\n".join(out) + "\n")
+
+
+def update_hashes(model_toml: Path) -> None:
+    text = model_toml.read_text()
+    for name in ("nominal_synergies.toml", "reference_motion.csv"):
+        h = hashlib.sha256((model_toml.parent / name).read_bytes()).hexdigest()
+        text = re.sub(r'(file = "%s"\nsha256 = )"[^"]*"' % re.escape(name), r'\g<1>"%s"' % h, text)
+    model_toml.write_text(text)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m synstand.nominal", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="models", help="folder of default.toml (written in place)")
+    ap.add_argument("--synergies", type=int, default=4)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    model = Model.from_toml(out / "default.toml")
+    fit = derive(model, args.synergies, args.seed)
+    write_reference_csv(out / "reference_motion.csv", fit.t, fit.q, fit.qd)
+    prov = {
+        "generator": "synstand.nominal",
+        "source": "reference subject motion (synthetic; not the paper's recordings)",
+        "n_synergies": args.synergies,
+        "seed": args.seed,
+        "impedance_form": dict(model.choices())["impedance.form"],
+    }
+    write_synergy_toml(out / "nominal_synergies.toml", fit.W, fit.trapezoids, prov)
+    update_hashes(out / "default.toml")
+    print(f"wrote {out / 'reference_motion.csv'} and {out / 'nominal_synergies.toml'}")
+
+
+if __name__ == "__main__":
+    main()
