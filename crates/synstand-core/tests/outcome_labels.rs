@@ -1,0 +1,255 @@
+//! Outcome labels on constructed trajectories (MODEL.md "Success criteria", in its order):
+//! samples fed to `outcome::Tracker` by hand, so every label, strategy and the stays_up /
+//! later-fall report can be produced on purpose.
+
+mod common;
+
+use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
+use synstand_core::outcome::{Label, Outcome, Sample, Strategy, Tracker};
+use synstand_core::sim::simulate;
+use synstand_core::skeletal::{Vec2, Vec4};
+use synstand_core::Engine;
+
+const DT: f64 = 1e-3;
+
+fn criteria() -> (OutcomeCriteria, f64) {
+    let m = Model::default();
+    let mut c = m.outcome;
+    // The numbers below are relative to these (MODEL.md / PAPER.md values).
+    c.support_x_min_m = -0.10;
+    c.support_x_max_m = 0.20;
+    c.height_threshold_m = 1.0;
+    c.strategy_threshold_x_m = -0.10;
+    c.lift_off = LiftOff::SeatOff;
+    c.collapse_height_m = 0.8;
+    (c, 0.555)
+}
+
+/// A piecewise-linear CoM path through `(t, x, y)` knots, sampled every ms; the chair
+/// carries the body (hip below H, F_y > 0) until `seat_off_t`.
+fn run(c: OutcomeCriteria, chair_h: f64, knots: &[(f64, f64, f64)], seat_off_t: f64, diverge_at: Option<f64>) -> (Outcome, Tracker) {
+    let mut tr = Tracker::new(c, chair_h);
+    let t_end = knots.last().unwrap().0;
+    let n = (t_end / DT).round() as usize;
+    for i in 0..=n {
+        let t = i as f64 * DT;
+        if diverge_at.is_some_and(|td| t >= td) {
+            tr.mark_diverged();
+            break;
+        }
+        let j = knots.windows(2).position(|w| t >= w[0].0 && t <= w[1].0).unwrap_or(knots.len() - 2);
+        let (a, b) = (knots[j], knots[j + 1]);
+        let s = if b.0 > a.0 { (t - a.0) / (b.0 - a.0) } else { 1.0 };
+        let com = Vec2::new(a.1 + s * (b.1 - a.1), a.2 + s * (b.2 - a.2));
+        let seated = t < seat_off_t;
+        let hip_y = if seated { chair_h - 0.06 } else { chair_h - 0.06 + (t - seat_off_t) * 0.5 };
+        tr.push(&Sample {
+            t,
+            com,
+            hip_y,
+            chair_fy: if seated { 600.0 } else { 0.0 },
+            torque_muscle: Vec4::new(10.0, -100.0, -50.0, 20.0),
+            torque_postural: Vec4::new(5.0, 0.0, 0.0, -5.0),
+            torque_impedance: Vec4::new(0.0, 5.0, 0.0, 0.0),
+            activation_sq_sum: 0.5,
+            postural_clipped: t > 1.0 && t < 1.5,
+        });
+    }
+    (tr.finish(), tr)
+}
+
+fn metric(o: &Outcome, name: &str) -> f64 {
+    o.metric(name).unwrap_or_else(|| panic!("no metric {name}"))
+}
+
+#[test]
+fn stood_up_with_momentum_and_stays_up() {
+    let (c, h) = criteria();
+    // Seat-off at 1.0 s with the CoM still behind the feet (x = −0.2), then over them and up.
+    let (o, tr) = run(c, h, &[(0.0, -0.34, 0.68), (1.0, -0.2, 0.72), (1.5, 0.0, 0.9), (2.0, 0.0, 1.03), (3.0, 0.0, 1.03)], 1.0, None);
+    assert_eq!(o.label, Label::StoodUp);
+    assert_eq!(o.strategy, Strategy::Momentum);
+    assert!(o.stays_up && o.fall_direction.is_empty());
+    assert!(!tr.settled(), "a body still standing may yet fall: not settled");
+    assert!((metric(&o, "seat_off_time_s") - 1.0).abs() < 1e-9);
+    assert!((metric(&o, "com_x_at_seat_off_m") + 0.2).abs() < 1e-9);
+    assert_eq!(metric(&o, "lift_off_time_s"), metric(&o, "seat_off_time_s"));
+    // y reaches η = 1.0 at t = 1.5 + 0.5·(0.1/0.13).
+    let t_eta = 1.5 + 0.5 * (0.1 / 0.13);
+    assert!((metric(&o, "time_com_reaches_eta_s") - t_eta).abs() < 1.5e-3);
+    assert!((metric(&o, "success_time_s") - t_eta).abs() < 1.5e-3);
+    assert!((metric(&o, "max_com_height_m") - 1.03).abs() < 1e-12);
+    assert!(metric(&o, "fall_time_s").is_nan() && metric(&o, "exit_time_s").is_nan());
+    // Torque metrics: peaks and shares of the constant torques fed in.
+    assert_eq!(metric(&o, "peak_torque_muscle_knee_nm"), 100.0);
+    assert_eq!(metric(&o, "peak_torque_postural_trunk_nm"), 5.0);
+    assert_eq!(metric(&o, "peak_torque_impedance_knee_nm"), 5.0);
+    let (mus, post, imp) = (180.0, 10.0, 5.0);
+    assert!((metric(&o, "feedback_torque_share") - (post + imp) / (mus + post + imp)).abs() < 1e-9);
+    assert!((metric(&o, "postural_torque_share") - post / (mus + post + imp)).abs() < 1e-9);
+    assert!((metric(&o, "impedance_torque_share") - imp / (mus + post + imp)).abs() < 1e-9);
+    assert!((metric(&o, "muscle_effort_s") - 0.5 * 3.0).abs() < 1e-9);
+    assert!((metric(&o, "postural_saturation_share") - 0.5 / 3.0).abs() < 2e-3);
+    assert!((metric(&o, "end_time_s") - 3.0).abs() < 1e-9);
+}
+
+#[test]
+fn stood_up_with_stabilisation() {
+    let (c, h) = criteria();
+    // Seat-off only once the CoM is over the feet (x = −0.05 ≥ −0.10).
+    let (o, _) = run(c, h, &[(0.0, -0.34, 0.68), (1.2, -0.05, 0.72), (1.8, 0.0, 1.03), (2.5, 0.0, 1.03)], 1.2, None);
+    assert_eq!(o.label, Label::StoodUp);
+    assert_eq!(o.strategy, Strategy::Stabilisation);
+    assert!((metric(&o, "com_x_at_lift_off_m") + 0.05).abs() < 1e-9);
+}
+
+#[test]
+fn strategy_threshold_and_lift_off_are_parameters() {
+    let (mut c, h) = criteria();
+    let knots = [(0.0, -0.34, 0.68), (1.2, -0.05, 0.72), (1.8, 0.0, 1.03), (2.5, 0.0, 1.03)];
+    c.strategy_threshold_x_m = 0.0; // now −0.05 at lift-off counts as "behind"
+    assert_eq!(run(c, h, &knots, 1.2, None).0.strategy, Strategy::Momentum);
+    // Lift-off at hip clearance: the hip rises 0.5 m/s from H − 0.06 after seat-off, so it
+    // clears H + 0.02 at seat-off + 0.16 s.
+    let (mut c, h) = criteria();
+    c.lift_off = LiftOff::HipClearance;
+    c.hip_clearance_m = 0.02;
+    let (o, _) = run(c, h, &knots, 1.2, None);
+    assert!((metric(&o, "lift_off_time_s") - 1.36).abs() < 1.5e-3, "{}", metric(&o, "lift_off_time_s"));
+    assert!((metric(&o, "seat_off_time_s") - 1.2).abs() < 1e-9);
+}
+
+#[test]
+fn later_falls_are_reported_beside_the_label() {
+    let (c, h) = criteria();
+    let up = [(0.0, -0.34, 0.68), (1.0, -0.2, 0.72), (1.5, 0.0, 1.03), (2.0, 0.0, 1.03)];
+    for (end, dir) in [((2.5, 0.3, 1.0), "forward"), ((2.5, -0.3, 1.0), "backward"), ((2.5, 0.0, 0.7), "down")] {
+        let mut k = up.to_vec();
+        k.push(end);
+        let (o, tr) = run(c, h, &k, 1.0, None);
+        assert_eq!(o.label, Label::StoodUp, "a fall after success stays a success ({dir})");
+        assert!(!o.stays_up);
+        assert_eq!(o.fall_direction, dir);
+        assert!(metric(&o, "fall_time_s") > 2.0);
+        assert!(tr.settled());
+    }
+}
+
+#[test]
+fn fell_forward_and_backward() {
+    let (c, h) = criteria();
+    // Over the feet after seat-off but below η, then out in front.
+    let (o, tr) = run(c, h, &[(0.0, -0.34, 0.68), (1.0, -0.05, 0.72), (1.5, 0.1, 0.9), (2.0, 0.4, 0.8)], 1.0, None);
+    assert_eq!(o.label, Label::FellForward);
+    assert_eq!(o.strategy, Strategy::None);
+    assert!(!o.stays_up);
+    assert!(tr.settled());
+    let t_exit = 1.5 + 0.5 * (0.1 / 0.3);
+    assert!((metric(&o, "exit_time_s") - t_exit).abs() < 1.5e-3);
+    // Out behind.
+    let (o, _) = run(c, h, &[(0.0, -0.34, 0.68), (1.0, -0.05, 0.72), (1.5, 0.0, 0.9), (2.0, -0.4, 0.6)], 1.0, None);
+    assert_eq!(o.label, Label::FellBackward);
+    // Reaching η outside the area (in front) is no success: still a fall forward.
+    let (o, _) = run(c, h, &[(0.0, -0.34, 0.68), (1.0, 0.0, 0.72), (1.5, 0.3, 1.05), (2.0, 0.5, 1.0)], 1.0, None);
+    assert_eq!(o.label, Label::FellForward);
+    assert!(!metric(&o, "time_com_reaches_eta_s").is_nan() && metric(&o, "success_time_s").is_nan());
+}
+
+#[test]
+fn exits_before_seat_off_do_not_count() {
+    let (c, h) = criteria();
+    // The CoM passes in and out of the area while still seated, then stays seated, low.
+    let (o, _) = run(c, h, &[(0.0, -0.34, 0.68), (0.5, 0.0, 0.7), (1.0, -0.3, 0.68), (3.0, -0.3, 0.68)], 10.0, None);
+    assert_eq!(o.label, Label::UnableToLift);
+    assert!(metric(&o, "seat_off_time_s").is_nan());
+}
+
+#[test]
+fn unable_to_lift() {
+    let (c, h) = criteria();
+    // Seat-off and over the feet, but the CoM never reaches η and never leaves the area.
+    let (o, tr) = run(c, h, &[(0.0, -0.34, 0.68), (1.0, -0.05, 0.72), (2.0, 0.0, 0.95), (3.0, 0.0, 0.95)], 1.0, None);
+    assert_eq!(o.label, Label::UnableToLift);
+    assert_eq!(o.strategy, Strategy::None);
+    assert!((metric(&o, "max_com_height_m") - 0.95).abs() < 1e-12);
+    assert!(metric(&o, "time_com_reaches_eta_s").is_nan());
+    assert!(!tr.settled());
+    // Never leaving the chair at all.
+    let (o, _) = run(c, h, &[(0.0, -0.34, 0.68), (3.0, -0.3, 0.69)], 10.0, None);
+    assert_eq!(o.label, Label::UnableToLift);
+}
+
+#[test]
+fn diverged_overrides_whatever_came_before() {
+    let (c, h) = criteria();
+    let up = [(0.0, -0.34, 0.68), (1.0, -0.2, 0.72), (1.5, 0.0, 1.03), (3.0, 0.0, 1.03)];
+    let (o, tr) = run(c, h, &up, 1.0, Some(2.0));
+    assert_eq!(o.label, Label::Diverged);
+    assert_eq!(o.strategy, Strategy::None);
+    assert!(!o.stays_up);
+    assert!(tr.settled());
+    assert!((metric(&o, "end_time_s") - 1.999).abs() < 1e-9, "the last good sample");
+}
+
+#[test]
+fn runaway_and_non_finite_states_end_a_simulation_as_diverged() {
+    // Runaway: an initial joint speed above the limit.
+    let mut m = Model::default();
+    m.set_param("outcome.runaway_speed_radps", 5.0).unwrap();
+    m.set_param("initial.qd_radps.hip", 10.0).unwrap();
+    let r = simulate(&Engine::new(m), Some(1.0), true);
+    assert_eq!(r.outcome.label, Label::Diverged);
+    // Non-finite: a NaN slipped into the state through the initial posture (bypassing validation).
+    let mut m = Model::default();
+    m.initial.q_rad.knee = f64::NAN;
+    let r = simulate(&Engine::new(m), Some(1.0), true);
+    assert_eq!(r.outcome.label, Label::Diverged);
+    // A run that blows up midway (absurd stiff feedback, no clip, tiny delay).
+    let mut m = Model::default();
+    for j in ["ankle", "knee", "hip", "trunk"] {
+        m.set_param(&format!("postural.kp_nm_per_rad.{j}"), 1e6).unwrap();
+    }
+    m.set_param("postural.torque_min_nm", -1e5).unwrap();
+    m.set_param("postural.torque_max_nm", 1e5).unwrap();
+    let r = simulate(&Engine::new(m), Some(3.0), false);
+    assert_eq!(r.outcome.label, Label::Diverged);
+    assert!(r.outcome.metric("end_time_s").unwrap() < 3.0);
+}
+
+#[test]
+fn early_stop_ends_a_settled_run() {
+    // A passive body standing with a slight forward lean, no chair: the CoM starts over the
+    // feet above η (success at t = 0), then the chain buckles or topples (a later fall), after
+    // which nothing can change and early stop ends the run.
+    let mut m = common::passive_chain();
+    m.set_param("initial.q_rad.ankle", 0.05).unwrap();
+    for j in ["knee", "hip", "trunk"] {
+        m.set_param(&format!("initial.q_rad.{j}"), 0.0).unwrap();
+    }
+    let full = simulate(&Engine::new(m.clone()), Some(3.0), true);
+    assert_eq!(full.outcome.label, Label::StoodUp);
+    assert!(!full.outcome.stays_up);
+    // The fall reported is the first recorded sample that is out of the area or collapsed.
+    let tr = full.trajectory.as_ref().unwrap();
+    let c = m.outcome;
+    let i = (0..tr.len())
+        .find(|&i| {
+            let (x, y) = (tr.com[2 * i], tr.com[2 * i + 1]);
+            x < c.support_x_min_m || x > c.support_x_max_m || y < c.collapse_height_m
+        })
+        .expect("the passive chain falls");
+    let (x, y) = (tr.com[2 * i], tr.com[2 * i + 1]);
+    let dir = if x > c.support_x_max_m { "forward" } else if x < c.support_x_min_m { "backward" } else { "down" };
+    assert!(y < c.collapse_height_m || dir != "down");
+    assert_eq!(full.outcome.fall_direction, dir);
+    let fall_t = full.outcome.metric("fall_time_s").unwrap();
+    assert_eq!(fall_t, tr.t[i]);
+    assert!(fall_t > 0.0 && fall_t < 3.0);
+    m.set_param("outcome.early_stop", 1.0).unwrap();
+    let early = simulate(&Engine::new(m), Some(3.0), true);
+    assert_eq!(early.outcome.label, full.outcome.label);
+    assert_eq!(early.outcome.fall_direction, dir);
+    let end = early.outcome.metric("end_time_s").unwrap();
+    assert!((end - fall_t).abs() < 1.5e-3, "stopped at {end}, the fall was at {fall_t}");
+    assert!(early.trajectory.unwrap().len() < full.trajectory.unwrap().len());
+}
