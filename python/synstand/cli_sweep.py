@@ -109,13 +109,21 @@ def sweep_cmd(spec: Path, out: Path | None, threads: int | None, chunk_size: int
         return
     if out is None:
         raise click.UsageError("--out DIR is required (unless --dry-run)")
-    with _progress() as prog:
-        task = prog.add_task(s.name, total=s.n_points)
+    # The bar starts at the first progress report, i.e. once the directory checks passed.
+    bar: dict = {}
 
-        def update(done: int, total: int) -> None:
-            prog.update(task, completed=done, total=total)
+    def update(done: int, total: int) -> None:
+        if not bar:
+            bar["p"] = _progress()
+            bar["p"].start()
+            bar["t"] = bar["p"].add_task(s.name, total=total, completed=done)
+        bar["p"].update(bar["t"], completed=done, total=total)
 
+    try:
         report = sweep.run(s, out, threads=threads, chunk_size=chunk_size, dask=dask_address, progress=update)
+    finally:
+        if bar:
+            bar["p"].stop()
     _print_summary(report, out)
 
 
