@@ -520,3 +520,109 @@ def read_synergy_toml(path: str | Path) -> dict[str, Any]:
             w[MUSCLE_NAMES.index(m), j] = v
         pats.append(dict(s["trapezoid"]) if "trapezoid" in s else dict(s["sampled"]))
     return {"provenance": d.get("provenance", {}), "W": w, "patterns": pats}
+
+
+# From trial files to a synergy model -----------------------------------------------------------
+
+#: The analysis window used by default, s around seat-off. The paper's is −1.0 … +1.0 s
+#: (`kinematics.WINDOW_S`); the reference subject's movement ends ≈ 1.3 s after seat-off and its
+#: plantarflexor (S4) activity continues into quiet standing, so the default is widened to +1.5 s.
+DEFAULT_WINDOW_S = (-1.0, 1.5)
+
+
+@dataclass
+class TrialsExtraction:
+    prepared: Any  # inverse.Prepared
+    analysis: SynergyAnalysis
+    source: str  # "activations" (eq. 15) | "emg" (normalised envelopes of the recorded muscles)
+    W12: np.ndarray  # (12, n): W with zero rows for muscles not in the analysed set
+    t_seat_off_model_s: float  # the model reference's seat-off (simulation time)
+    synthetic: bool
+    paths: list[str]
+    window_s: tuple[float, float]
+
+    def patterns_sim(self, kind: str = "trapezoid") -> list[dict]:
+        """Temporal patterns in simulation time (seat-off ↦ the reference motion's seat-off)."""
+        off = self.t_seat_off_model_s
+        if kind == "trapezoid":
+            return [{k: (v + off if k.endswith("_s") else v) for k, v in tr.items()} for tr in self.analysis.trapezoids]
+        if kind == "sampled":
+            t = self.analysis.t
+            mc = self.analysis.mean_pattern()
+            return [dict(t0_s=float(t[0] + off), dt_s=float(np.median(np.diff(t))), values=mc[j].tolist()) for j in range(self.analysis.n)]
+        raise ValueError(f"pattern kind {kind!r}: allowed 'trapezoid' or 'sampled'")
+
+
+def from_trials(
+    paths: Sequence[str | Path],
+    mapping: Any = None,
+    model: Any = None,
+    window_s: tuple[float, float] = DEFAULT_WINDOW_S,
+    n_range: Sequence[int] = range(1, 9),
+    restarts: int = 10,
+    seed: int = 0,
+    n: int | None = None,
+    source: str = "activations",
+    closed_loop: bool = True,
+    progress: Any | None = None,
+) -> TrialsExtraction:
+    """C3D trials → EMG envelopes, kinematics, inverse dynamics, eq. (15) → synergy analysis.
+
+    `mapping`: a label-mapping file or dict (default: `mapping.toml` beside the first trial if there
+    is one, else `io.DEFAULT_MAPPING`). `source`: analyse the eq. (15) activations (12 muscles, the
+    paper's pipeline) or the normalised EMG envelopes of the recorded muscles only. `progress(stage,
+    done, total)`."""
+    from synstand import inverse, io as sio
+    from synstand.model import Model
+
+    if source not in ("activations", "emg"):
+        raise ValueError(f"source = {source!r}: allowed 'activations' or 'emg'")
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise ValueError("no trial files given")
+    if mapping is None:
+        cand = paths[0].parent / "mapping.toml"
+        mapping = cand if cand.is_file() else None
+    mp = mapping if isinstance(mapping, Mapping) else sio.load_mapping(mapping)
+    model = Model.default() if model is None else model
+    trials = []
+    for k, p in enumerate(paths):
+        trials.append(sio.read_trial(p, mp))
+        if progress:
+            progress("read", k + 1, len(paths))
+    prep = inverse.prepare(trials, model, window_s=window_s, closed_loop=closed_loop,
+                           progress=(lambda d, t: progress("kinematics", d, t)) if progress else None)
+    data = prep.activations if source == "activations" else prep.envelopes
+    ana = extract(data, n_range=[k for k in n_range if k <= data.shape[1]], restarts=restarts, seed=seed, t=prep.t_rel, n=n,
+                  progress=(lambda d, t: progress("nmf", d, t)) if progress else None)
+    if source == "activations":
+        w12 = ana.W
+    else:
+        w12 = np.zeros((12, ana.n))
+        w12[prep.measured] = ana.W
+    synthetic = any(tr.meta.get("SYNTHETIC", "").lower() == "true" for tr in trials)
+    return TrialsExtraction(prep, ana, source, w12, inverse.reference_seat_off(model), synthetic, [str(p) for p in paths], tuple(window_s))
+
+
+def write_extraction(path: str | Path, ex: TrialsExtraction, kind: str = "trapezoid", extra_provenance: Mapping[str, Any] | None = None) -> Path:
+    """The synergy model file of an extraction, with provenance (inputs with their SHA-256, settings, versions)."""
+    import hashlib
+
+    a, p = ex.analysis, ex.prepared
+    prov: dict[str, Any] = {
+        "generator": "synstand extract (synstand.synergy.from_trials)",
+        "synthetic_inputs": ex.synthetic,
+    }
+    if ex.synthetic:
+        prov["note"] = ("extracted from synthetic trials (the reference subject): they show the pipeline recovers what was put "
+                        "in, not the paper's physiology")
+    prov["inputs"] = {Path(f).name: hashlib.sha256(Path(f).read_bytes()).hexdigest() for f in ex.paths}
+    prov["settings"] = dict(a.settings, source=ex.source, window_s=list(ex.window_s), pattern_kind=kind,
+                            emg_normalisation=p.normalisation, closed_loop_torque_subtracted=bool(np.any(p.extra_torque != 0)),
+                            seat_off_mapped_to_s=ex.t_seat_off_model_s)
+    prov["result"] = {"n": a.n, "n_vaf90": a.n_vaf90, "mean_r2_by_n": {str(k): round(float(v), 6) for k, v in a.choice.mean_r2.items()},
+                      "pooled_r2": round(float(a.pooled_r2), 6), "infeasible_frames": p.solution.n_infeasible,
+                      "frames": int(len(p.solution.feasible))}
+    if extra_provenance:
+        prov.update(extra_provenance)
+    return write_synergy_toml(path, ex.W12, ex.patterns_sim(kind), prov)

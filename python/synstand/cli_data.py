@@ -1,0 +1,147 @@
+"""`synstand subject generate` and `synstand extract`: the data side (issue 3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+SYNTHETIC_WARNING = ("These trials are synthetic (the reference subject, built from known synergies): the result shows that the "
+                     "pipeline recovers what was put in, not the paper's physiology.")
+
+
+def _progress():
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=Console(stderr=True), transient=False)
+
+
+def _model(path: str | None):
+    from synstand.model import Model
+
+    return Model.default() if path is None else Model.from_toml(path)
+
+
+@click.group("subject")
+def subject_group() -> None:
+    """The reference subject: synthetic sit-to-stand trials (C3D) with known synergies."""
+
+
+@subject_group.command("generate")
+@click.option("--trials", "n_trials", type=click.IntRange(1, 1000), default=17, show_default=True, help="number of trials")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="output folder")
+@click.option("--model", "model_path", type=click.Path(exists=True, dir_okay=False), default=None, help="model TOML (default: the default model)")
+@click.option("--synergies", "syn_path", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="ground-truth synergy file (default: the model's synergies)")
+@click.option("--no-torque-consistency", is_flag=True, help="EMG from the synergy drive itself, not its projection onto the motion's torques")
+def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, syn_path: str | None, no_torque_consistency: bool) -> None:
+    """Write TRIALS synthetic trials (C3D: markers 200 Hz, seat and feet plates, EMG 1 kHz) + ground truth."""
+    from rich.console import Console
+
+    from synstand import subject
+
+    model = _model(model_path)
+    if syn_path:
+        model = model.with_synergies(syn_path)
+    with _progress() as prog:
+        task = prog.add_task("generating trials", total=n_trials)
+        s = subject.generate(out, n_trials=n_trials, seed=seed, model=model, torque_consistent=not no_torque_consistency,
+                             progress=lambda d, t: prog.update(task, completed=d))
+    con = Console()
+    so = [x for x in s["seat_off_s"]]
+    con.print(f"wrote {n_trials} trials to {out}/ (trial_01.c3d …), mapping.toml, ground_truth.npz, ground_truth_synergies.toml")
+    con.print(f"seat-off {min(so):.3f} … {max(so):.3f} s (trial time); ground truth: {s['W'].shape[1]} synergies of model '{model.name}'")
+    con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]")
+
+
+def _summary(ex, out: Path) -> None:
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    from synstand._core import MUSCLE_NAMES
+
+    a, p = ex.analysis, ex.prepared
+    con = Console()
+    muscles = list(MUSCLE_NAMES) if ex.source == "activations" else [m for m, k in zip(MUSCLE_NAMES, p.measured) if k]
+    t = Table(title=f"R² (uncentred VAF) by N — {len(p.names)} trials, NMF per trial, {a.settings['restarts']} restarts")
+    for c in ("N", "mean R²", "min", "max", "ΔR² to N+1", "p (Holm) N vs N+1"):
+        t.add_column(c, justify="right")
+    for k in sorted(a.r2):
+        v = a.r2[k]
+        d = a.choice.step_delta.get(k)
+        pv = a.choice.step_p_holm.get(k)
+        mark = " ←" if k == a.n else ""
+        t.add_row(f"{k}{mark}", f"{v.mean():.4f}", f"{v.min():.4f}", f"{v.max():.4f}", "" if d is None else f"{d:+.4f}",
+                  "" if pv is None else f"{pv:.2g}")
+    con.print(t)
+    con.print(f"one-way ANOVA across N: F = {a.choice.anova_f:.4g}, p = {a.choice.anova_p:.3g}")
+    con.print(f"chosen N = [bold]{a.n}[/bold] (rule: {a.choice.rule}{'' if a.choice.met else '; NOT met: largest N tried'}); "
+              f"the common VAF ≥ 90 % rule gives N = {a.n_vaf90}")
+    s = Table(title=f"synergies ({ex.source}; activation order; times relative to seat-off)")
+    for c in ("synergy", "dominant muscles (weight)", "onset", "rise end", "plateau end", "offset", "amplitude", "fit R²"):
+        s.add_column(c)
+    for j in range(a.n):
+        order = np.argsort(-a.W[:, j])
+        dom = ", ".join(f"{muscles[i]} {a.W[i, j]:.2f}" for i in order[:4] if a.W[i, j] >= 0.25)
+        tr = a.trapezoids[j]
+        s.add_row(f"S{j + 1}", dom, f"{tr['onset_s']:+.3f}", f"{tr['rise_end_s']:+.3f}", f"{tr['plateau_end_s']:+.3f}",
+                  f"{tr['offset_s']:+.3f}", f"{tr['amplitude']:.3f}", f"{tr['r2']:.3f}")
+    con.print(s)
+    sol = p.solution
+    con.print(f"eq. (15): {len(sol.feasible)} frames, {sol.n_infeasible} infeasible (least violation, max |residual| "
+              f"{np.abs(sol.residual[~sol.feasible]).max() if sol.n_infeasible else 0.0:.3g} N·m); feasible frames max |residual| "
+              f"{sol.max_residual_feasible_nm:.2g} N·m")
+    for plate, r in p.plate_residual_rms_n.items():
+        con.print(f"{plate} plate vs model reaction: RMS residual forward {r[:, 0].mean():.1f} N, up {r[:, 1].mean():.1f} N (mean over trials)")
+    con.print(f"seat-off: plate vs hip marker differ by {np.nanmean(np.abs(p.seat_off_marker_s - p.seat_off_s)) * 1e3:.1f} ms on average; "
+              f"EMG normalised to {p.normalisation}; pooled R² of the shared W: {a.pooled_r2:.4f}")
+    con.print(f"wrote {out} (times mapped to simulation time: seat-off ↦ {ex.t_seat_off_model_s:.3f} s, the model reference's)")
+    if ex.synthetic:
+        con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]")
+
+
+@click.command("extract")
+@click.argument("trials", nargs=-1, required=True, type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="synergy model file to write (TOML)")
+@click.option("--mapping", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="label-mapping TOML (default: mapping.toml beside the first trial, else the reference subject's labels)")
+@click.option("--model", "model_path", type=click.Path(exists=True, dir_okay=False), default=None, help="model TOML (default: the default model)")
+@click.option("--restarts", type=click.IntRange(1, 1000), default=10, show_default=True, help="NMF restarts per fit")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--n-max", type=click.IntRange(1, 12), default=8, show_default=True, help="NMF for N = 1 … n-max")
+@click.option("--n", "n_forced", type=click.IntRange(1, 12), default=None, help="force N instead of the paper's rule")
+@click.option("--window", nargs=2, type=float, default=None, help="analysis window around seat-off, s (default -1.0 1.5)")
+@click.option("--source", type=click.Choice(["activations", "emg"]), default="activations", show_default=True,
+              help="analyse eq. (15) activations (paper) or the normalised EMG envelopes")
+@click.option("--patterns", type=click.Choice(["trapezoid", "sampled"]), default="trapezoid", show_default=True)
+@click.option("--open-loop", is_flag=True, help="muscles supply the whole needed torque (do not subtract the closed loop's along the motion)")
+def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n_forced, window, source, patterns, open_loop) -> None:
+    """Extract a synergy model from TRIALS (C3D) and write it as OUT."""
+    from synstand import synergy
+
+    model = _model(model_path)
+    win = synergy.DEFAULT_WINDOW_S if window is None else (float(window[0]), float(window[1]))
+    if not win[0] < 0 < win[1]:
+        raise click.BadParameter(f"window {win}: must contain seat-off (start < 0 < end)", param_hint="--window")
+    with _progress() as prog:
+        tasks = {}
+
+        def cb(stage, done, total):
+            label = {"read": "reading C3D", "kinematics": "kinematics + EMG", "nmf": "NMF N = 1 … max"}[stage]
+            if stage not in tasks:
+                tasks[stage] = prog.add_task(label, total=total)
+            prog.update(tasks[stage], completed=done, total=total)
+
+        ex = synergy.from_trials(list(trials), mapping=mapping, model=model, window_s=win, n_range=range(1, n_max + 1), restarts=restarts,
+                                 seed=seed, n=n_forced, source=source, closed_loop=not open_loop, progress=cb)
+    path = synergy.write_extraction(out, ex, kind=patterns)
+    _summary(ex, path)
+
+
+def register(group: click.Group) -> None:
+    group.add_command(subject_group)
+    group.add_command(extract_cmd)

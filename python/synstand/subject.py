@@ -1,0 +1,275 @@
+"""The reference subject (DESIGN.md): synthetic sit-to-stand trials written as C3D files.
+
+**Synthetic.** These trials are built from a model and from known ("ground-truth") synergies. Running
+the pipeline on them shows that it recovers what was put in; it does not confirm the paper's
+physiology.
+
+Each trial (`generate`):
+
+- **Motion**: the model's reference motion (`Model.reference()`, read at run time), played at a
+  trial speed s ~ 1 + N(0, `speed_sd`) (clipped to ±3 sd) about its seat-off, preceded by
+  0.5–0.8 s of extra quiet sitting (uniform) and followed by ≥ 0.6 s of quiet standing, with a
+  smooth extra hip/trunk flexion of amplitude N(0, `lean_sd`) rad (hip) and half that (trunk) during
+  the movement (zero at its start and end). q, q̇, q̈ from a cubic spline at 1 kHz.
+- **Markers** at 200 Hz: ankle, knee, hip, lumbar, shoulder (on the HAT line at 80 % of its length),
+  head (at the head top) from `Model.joint_positions`, placed in a lab frame (forward = +X,
+  up = +Z, ankle at X = 0.5 m, lateral Y = 0.2 m), Gaussian noise `marker_noise_m` per coordinate.
+- **Force plates** at 1 kHz (analog channels, force on the body, forward and up): the seat plate
+  = the chair force and the feet plate = the floor reaction of `Model.inverse_dynamics`, plus
+  Gaussian noise `plate_noise_n`.
+- **Ground-truth activations**: the synergy drive m_syn(t) = Σ_j α_ij w_j c_j(t_ref(t) − δ_ij), clipped
+  to [0, 1], with per-trial amplitude α_ij ~ 1 + N(0, `amplitude_sd`) and onset jitter
+  δ_ij ~ N(0, `onset_sd_s`), from the model's synergies (`Model.synergies()`) or from a set given as
+  (W, patterns). With `torque_consistent` (default) the muscles' true activations are the eq. (15)
+  projection of the drive onto the motion's joint torques (the nearest activations, all muscles
+  weighted 1, that produce the torques the motion needs less what the model's closed loop adds
+  along it, `inverse.closed_loop_torque`); else the drive itself.
+- **EMG** at 1 kHz for the 11 surface muscles (IL is deep: not recorded): gain_i · (m_i(t) · n(t) +
+  `baseline_noise` · n_b(t)) with n a unit-RMS 30–250 Hz band-limited Gaussian carrier, n_b white,
+  gain_i ∈ [0.2, 1.0] mV; with probability `artefact_prob` per channel a motion artefact (a 2–4 Hz
+  half-sine burst, 3× gain) and with the same probability 1–3 electrical spikes (1 ms, 15× gain).
+  The envelope at full activation (an emulated MVC trial, same chain) is written to the mapping's
+  [mvc] table.
+
+Files in `out`: trial_01.c3d … , `mapping.toml` (labels, rates, MVC), `ground_truth.npz` (per trial:
+time, m_syn, m_true, seat-off, speed, α, δ; W) and `ground_truth_synergies.toml` (the true synergy
+set in the synergy-file format, simulation time). Same seed → identical files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from scipy import signal
+from scipy.interpolate import CubicSpline
+
+from synstand import io as sio
+from synstand._core import MUSCLE_NAMES
+from synstand.model import Model
+
+MARKER_RATE_HZ = 200.0
+ANALOG_RATE_HZ = 1000.0
+LAB_ORIGIN = (0.5, 0.2)  # ankle at X = 0.5 m forward, Y = 0.2 m lateral
+SYNTHETIC_NOTE = ("synthetic reference subject: trials built from known synergies; recovering them shows the pipeline "
+                  "recovers what was put in, not the paper's physiology")
+
+
+@dataclass(frozen=True)
+class Variability:
+    speed_sd: float = 0.05
+    lean_sd: float = 0.03  # rad, extra hip flexion during the movement (trunk: half)
+    amplitude_sd: float = 0.08
+    onset_sd_s: float = 0.015
+    marker_noise_m: float = 0.001
+    plate_noise_n: float = 2.0
+    baseline_noise: float = 0.01  # fraction of full activation (MVC)
+    artefact_prob: float = 0.1
+
+
+def _pattern_fn(p: Mapping[str, Any]):
+    from synstand.synergy import trapezoid
+
+    if "onset_s" in p:
+        args = (p["onset_s"], p["rise_end_s"], p["plateau_end_s"], p["offset_s"], p["amplitude"])
+        return lambda t: trapezoid(t, *args)
+    t0, dt, v = float(p["t0_s"]), float(p["dt_s"]), np.asarray(p["values"], float)
+    tv = t0 + dt * np.arange(len(v))
+    return lambda t: np.interp(t, tv, v, left=0.0, right=0.0)
+
+
+def model_synergies(model: Model) -> tuple[np.ndarray, list[dict]]:
+    """(W (12 × N), patterns) of a model's synergy set, with its onset shifts and scales folded in."""
+    syn = model.synergies()
+    w = np.stack([np.asarray(s["weights"], float) for s in syn], axis=1)
+    pats = []
+    for s in syn:
+        d, a = float(s["onset_shift_s"]), float(s["amplitude_scale"])
+        if s["kind"] == "trapezoid":
+            on, re, pe, of, amp = s["trapezoid"]
+            pats.append(dict(onset_s=on + d, rise_end_s=re + d, plateau_end_s=pe + d, offset_s=of + d, amplitude=amp * a))
+        else:
+            pats.append(dict(t0_s=float(s["t0_s"]) + d, dt_s=float(s["dt_s"]), values=np.asarray(s["values"]) * a))
+    return w, pats
+
+
+_GROUPS = {
+    3: [{"RA": 1.0, "TA": 0.8, "IL": 0.5}, {"VAS": 1.0, "ES": 0.8, "GMA": 0.6, "BFL": 0.4}, {"SOL": 1.0, "GAS": 0.6, "LD": 0.3}],
+    4: [{"RA": 1.0, "IL": 0.5, "RF": 0.3}, {"TA": 1.0, "BFS": 0.3}, {"VAS": 1.0, "ES": 0.8, "GMA": 0.6, "BFL": 0.4},
+        {"SOL": 1.0, "GAS": 0.6, "LD": 0.3}],
+    5: [{"RA": 1.0, "IL": 0.5}, {"TA": 1.0, "BFS": 0.3}, {"VAS": 1.0, "RF": 0.5}, {"ES": 1.0, "GMA": 0.7, "BFL": 0.5, "LD": 0.3},
+        {"SOL": 1.0, "GAS": 0.6}],
+}
+
+
+def constructed_synergies(n: int, t_seat_off_s: float) -> tuple[np.ndarray, list[dict]]:
+    """A constructed ground-truth set of n ∈ {3, 4, 5} synergies (for recovery tests): distinct
+    muscle groups shaped on the paper's roles, trapezoids activated in order around seat-off
+    (`t_seat_off_s`, simulation time), amplitudes 0.35–0.5. Not derived from the model: its drive is
+    not torque-consistent with any motion (use `torque_consistent=False`)."""
+    if n not in _GROUPS:
+        raise ValueError(f"constructed_synergies: n = {n}, available {sorted(_GROUPS)}")
+    w = np.zeros((12, n))
+    for j, g in enumerate(_GROUPS[n]):
+        for mu, v in g.items():
+            w[MUSCLE_NAMES.index(mu), j] = v
+    starts = np.linspace(-0.85, 0.35, n)
+    pats = []
+    for j, s0 in enumerate(starts):
+        on = t_seat_off_s + s0
+        pats.append(dict(onset_s=on, rise_end_s=on + 0.15, plateau_end_s=on + 0.4, offset_s=on + 0.6, amplitude=0.5 - 0.15 * j / max(n - 1, 1)))
+    return w, pats
+
+
+def _movement_span(t: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
+    speed = np.abs(qd).max(axis=1)
+    moving = np.flatnonzero(speed > 0.02 * speed.max())
+    return float(t[moving[0]]), float(t[moving[-1]])
+
+
+def _carrier(rng: np.random.Generator, n: int, fs: float) -> np.ndarray:
+    sos = signal.butter(4, (30.0, 250.0), btype="bandpass", fs=fs, output="sos")
+    x = signal.sosfilt(sos, rng.standard_normal(n + 2000))[2000:]
+    return x / np.sqrt(np.mean(x * x))
+
+
+def mvc_envelope(seed: int = 12345, seconds: float = 5.0) -> float:
+    """Mean envelope of the EMG model at full activation (gain 1) through the pipeline's EMG chain."""
+    from synstand import emg
+
+    rng = np.random.default_rng(seed)
+    n = int(seconds * ANALOG_RATE_HZ)
+    x = _carrier(rng, n, ANALOG_RATE_HZ)
+    env = emg.envelope(x, ANALOG_RATE_HZ)
+    return float(np.mean(env[500:-500]))
+
+
+def generate(
+    out: str | Path,
+    n_trials: int = 17,
+    seed: int = 0,
+    model: Model | None = None,
+    synergies: tuple[np.ndarray, Sequence[Mapping[str, Any]]] | None = None,
+    variability: Variability = Variability(),
+    torque_consistent: bool = True,
+    progress: Any | None = None,
+) -> dict[str, Any]:
+    """Write `n_trials` synthetic trials (C3D), the mapping and the ground truth into `out`.
+
+    Returns a summary dict (paths, seat-off times, the true W). See the module doc."""
+    from synstand import inverse, synergy as syn_mod
+
+    model = Model.default() if model is None else model
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    var = variability
+    w_true, pats = model_synergies(model) if synergies is None else (np.asarray(synergies[0], float), [dict(p) for p in synergies[1]])
+    if w_true.shape[0] != 12 or w_true.shape[1] != len(pats):
+        raise ValueError(f"synergies: W must be (12, N) with N patterns, got {w_true.shape} and {len(pats)}")
+    fns = [_pattern_fn(p) for p in pats]
+    ref = model.reference()
+    t_ref, q_ref = np.asarray(ref["t"]), np.asarray(ref["q"])
+    cs_ref = CubicSpline(t_ref, q_ref, axis=0)
+    t_so_ref = inverse.reference_seat_off(model)
+    mv0, mv1 = _movement_span(t_ref, np.asarray(ref["qd"]))
+    segs = model.segments
+    hat_len = segs[3].length_m
+    mapping = sio.load_mapping(None)
+    mvc_unit = mvc_envelope()
+    gains = rng.uniform(0.2e-3, 1.0e-3, size=12)
+    mapping["mvc"] = {m: float(gains[i] * mvc_unit) for i, m in enumerate(MUSCLE_NAMES) if m in mapping["emg"]}
+    mapping["rates"] = {"markers_hz": MARKER_RATE_HZ, "analog_hz": ANALOG_RATE_HZ}
+    sio.write_mapping(out / "mapping.toml", mapping)
+
+    per = int(ANALOG_RATE_HZ / MARKER_RATE_HZ)
+    truth: dict[str, Any] = {"W": w_true, "muscles": np.array(MUSCLE_NAMES), "seed": seed, "t_seat_off_reference_s": t_so_ref}
+    summary = {"trials": [], "seat_off_s": [], "W": w_true}
+    for k in range(n_trials):
+        speed = float(np.clip(1.0 + var.speed_sd * rng.standard_normal(), 1 - 3 * var.speed_sd, 1 + 3 * var.speed_sd))
+        pad = float(rng.uniform(0.5, 0.8))
+        lean = float(var.lean_sd * rng.standard_normal())
+        alpha = 1.0 + var.amplitude_sd * rng.standard_normal(len(pats))
+        delta = var.onset_sd_s * rng.standard_normal(len(pats))
+        # Trial time τ (starts at 0, seated) → reference time: t_ref = t_so_ref + (τ − τ_so)·speed.
+        tau_so = pad + t_so_ref / speed
+        duration = tau_so + max((mv1 - t_so_ref) / speed + 0.6, 1.6)
+        n_frames = int(np.ceil(duration * MARKER_RATE_HZ))
+        tau = np.arange(n_frames * per) / ANALOG_RATE_HZ
+        tr = t_so_ref + (tau - tau_so) * speed
+        trc = np.clip(tr, t_ref[0], t_ref[-1])
+        inside = (tr > t_ref[0]) & (tr < t_ref[-1])
+        q = cs_ref(trc)
+        qd = np.where(inside[:, None], cs_ref(trc, 1) * speed, 0.0)
+        qdd = np.where(inside[:, None], cs_ref(trc, 2) * speed**2, 0.0)
+        # Extra flexion hump over the movement span (smooth, zero velocity at both ends).
+        u = np.clip((tr - mv0) / (mv1 - mv0), 0.0, 1.0)
+        hump = np.sin(np.pi * u) ** 2
+        dh = 2 * np.sin(np.pi * u) * np.cos(np.pi * u) * np.pi / (mv1 - mv0) * speed * ((u > 0) & (u < 1))
+        ddh = 2 * np.pi**2 * np.cos(2 * np.pi * u) / (mv1 - mv0) ** 2 * speed**2 * ((u > 0) & (u < 1))
+        shape = np.array([0.0, 0.0, 1.0, 0.5]) * lean
+        q = q + hump[:, None] * shape
+        qd = qd + dh[:, None] * shape
+        qdd = qdd + ddh[:, None] * shape
+        idd = model.inverse_dynamics(q, qd, qdd)
+        # Ground-truth activations.
+        c = np.stack([alpha[j] * fns[j](tr - delta[j]) for j in range(len(pats))])
+        m_syn = np.clip(w_true @ c, 0.0, 1.0)
+        if torque_consistent:
+            extra = inverse.closed_loop_torque(model, tau, q, qd)
+            sol = inverse.solve_activations(model, q, qd, qdd, m_syn.T, measured=np.ones(12, bool), extra_torque=extra)
+            m_true = sol.activation.T
+        else:
+            m_true = m_syn
+        # Markers (200 Hz) in the lab frame.
+        jp = model.joint_positions(q[::per])
+        ank, kne, hip, lum, top = (jp[:, i] for i in range(5))
+        d_hat = (top - lum) / np.linalg.norm(top - lum, axis=1, keepdims=True)
+        mk = {"ankle": ank, "knee": kne, "hip": hip, "lumbar": lum, "shoulder": lum + 0.8 * hat_len * d_hat, "head": top}
+        mk = {r: x + np.array([LAB_ORIGIN[0], 0.0]) + var.marker_noise_m * rng.standard_normal(x.shape) for r, x in mk.items()}
+        # Force plates (1 kHz), force on the body.
+        plates = {"seat": idd.force_chair + var.plate_noise_n * rng.standard_normal((len(tau), 2)),
+                  "feet": idd.force_floor + var.plate_noise_n * rng.standard_normal((len(tau), 2))}
+        # EMG.
+        emg = {}
+        for i, mu in enumerate(MUSCLE_NAMES):
+            if mu not in mapping["emg"]:
+                continue
+            x = m_true[i] * _carrier(rng, len(tau), ANALOG_RATE_HZ) + var.baseline_noise * rng.standard_normal(len(tau))
+            if rng.random() < var.artefact_prob:
+                f = rng.uniform(2.0, 4.0)
+                t0 = rng.uniform(0.2, tau[-1] - 0.5)
+                seg = (tau >= t0) & (tau < t0 + 0.5 / f)
+                x[seg] += 3.0 * np.sin(2 * np.pi * f * (tau[seg] - t0))
+            if rng.random() < var.artefact_prob:
+                for _ in range(int(rng.integers(1, 4))):
+                    x[int(rng.integers(0, len(tau)))] += 15.0 * rng.choice([-1.0, 1.0])
+            emg[mu] = gains[i] * x
+        name = f"trial_{k + 1:02d}"
+        meta = {"synthetic": "true", "note": SYNTHETIC_NOTE, "seed": str(seed), "trial": str(k + 1)}
+        trial = sio.Trial(name, MARKER_RATE_HZ, ANALOG_RATE_HZ, mk, emg, plates, {}, meta)
+        sio.write_trial(out / f"{name}.c3d", trial, mapping)
+        i_so = np.flatnonzero(idd.force_chair[:, 1] <= 0)
+        truth[f"{name}/t_s"] = tau
+        truth[f"{name}/m_syn"] = m_syn.astype(np.float32)
+        truth[f"{name}/m_true"] = m_true.astype(np.float32)
+        truth[f"{name}/c"] = c.astype(np.float32)
+        truth[f"{name}/seat_off_s"] = float(tau[i_so[i_so > 0][0]]) if len(i_so) else np.nan
+        truth[f"{name}/speed"] = speed
+        truth[f"{name}/alpha"] = alpha
+        truth[f"{name}/delta_s"] = delta
+        truth[f"{name}/lean_rad"] = lean
+        summary["trials"].append(out / f"{name}.c3d")
+        summary["seat_off_s"].append(truth[f"{name}/seat_off_s"])
+        if progress is not None:
+            progress(k + 1, n_trials)
+    np.savez_compressed(out / "ground_truth.npz", **truth)
+    syn_mod.write_synergy_toml(out / "ground_truth_synergies.toml", w_true, pats, {
+        "note": "ground truth of a synthetic reference subject (" + SYNTHETIC_NOTE + ")",
+        "generator": "synstand.subject.generate", "seed": seed, "n_trials": n_trials, "torque_consistent": torque_consistent,
+        "model": model.name, "model_sources": {f: h for f, h in model.sources},
+        "variability": {k: float(v) for k, v in var.__dict__.items()},
+    })
+    return summary
