@@ -9,8 +9,9 @@ Entity layout of one run (SI units, radians; world y up, x forward, ankle at x =
 
 - ``world/body`` LineStrips2D, one strip per segment (shank, thigh, pelvis, HAT), a colour
   each; ``world/joints`` Points2D (ankle, knee, hip, lumbar, head top); ``world/com`` the CoM;
-  ``world/com_path`` the CoM trail up to the current time (one strip per frame, sampled every
-  `TRAIL_STEP_S` plus the current point);
+  ``world/com_path`` the CoM trail up to the current time: a strip through the CoM every
+  `TRAIL_STEP_S` (10 ms), updated at those times and at the last frame (its own, smaller row
+  count: per-frame trails cost O(T²) points and make `rerun rrd verify` take minutes);
 - static ``world/floor``, ``world/chair`` (seat at the chair height and its legs),
   ``world/support_area`` (the feet support area of the success criterion) and
   ``world/height_threshold`` (η);
@@ -30,8 +31,9 @@ Fig. 8); the top-level ``outcome`` then holds a table of every run. A sweep sele
 (`record_sweep`) adds ``sweep/strategy_map`` (every sweep point coloured by outcome, labelled
 with its parameters; the re-simulated points ringed in their run's colour).
 
-`stride` > 1 logs every stride-th frame (and always the last one) for *every* temporal entity,
-so all entities share one frame count: ``len(range(0, T, stride))`` (+1 if T − 1 is not on it).
+`stride` > 1 logs every stride-th frame (and always the last one) for every temporal entity,
+so all of them (except the trail, see above) share one frame count: ``len(range(0, T,
+stride))`` (+1 if T − 1 is not on it).
 """
 
 from __future__ import annotations
@@ -73,6 +75,7 @@ RUN_COLOURS: tuple[Rgb, ...] = (
     (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
     (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
 )
+RUN_COLOUR_NAMES = ("blue", "orange", "green", "red", "purple", "brown", "pink", "grey", "olive", "cyan")
 MUSCLE_COLOURS: tuple[Rgb, ...] = (
     (31, 119, 180), (174, 199, 232), (255, 127, 14), (255, 187, 120), (44, 160, 44), (152, 223, 138),
     (214, 39, 40), (255, 152, 150), (148, 103, 189), (197, 176, 213), (140, 86, 75), (227, 119, 194),
@@ -178,8 +181,9 @@ def _summary_markdown(runs: Sequence[tuple[str, Model, Result]], colours: Sequen
     lines = [f"# {title}", "", head, "|---|---|---|---|---|---|---|---|"]
     for (name, _m, r), c in zip(runs, colours):
         o, mt = r.outcome, r.outcome.metrics
+        cname = RUN_COLOUR_NAMES[RUN_COLOURS.index(c)] if c in RUN_COLOURS else f"#{c[0]:02x}{c[1]:02x}{c[2]:02x}"
         lines.append(
-            f"| `{name}` | #{c[0]:02x}{c[1]:02x}{c[2]:02x} | `{o.label}` | `{o.strategy}` | {_fmt(o.stays_up)} | "
+            f"| `{name}` | {cname} | `{o.label}` | `{o.strategy}` | {_fmt(o.stays_up)} | "
             f"{_fmt(mt.get('seat_off_time_s', float('nan')))} | {_fmt(mt.get('com_x_at_seat_off_m', float('nan')))} | "
             f"{_fmt(mt.get('max_com_height_m', float('nan')))} |"
         )
@@ -201,24 +205,21 @@ def _synergy_names(model: Model) -> list[str]:
 # Logging one run
 
 
-def _trail(com: np.ndarray, t: np.ndarray, step_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Growing CoM trail: for frame i the trail samples at or before t_i plus com_i.
-    Returns (points (P, 2), points per frame (n,))."""
+def _trail_rows(t: np.ndarray, step_s: float) -> np.ndarray:
+    """Frames at which the CoM trail is updated: the first frame at or after each multiple of
+    `step_s`, and the last frame."""
     n = len(t)
-    if n == 1:
-        return com.copy(), np.ones(1, dtype=np.int64)
-    span = max(t[-1] - t[0], 0.0)
-    sample_t = t[0] + np.arange(0.0, span + 0.5 * step_s, step_s) if step_s > 0 else t
-    s_idx = np.unique(np.clip(np.searchsorted(t, sample_t - 1e-12), 0, n - 1))
-    k = np.searchsorted(s_idx, np.arange(n), side="right")  # samples at or before frame i
-    lengths = k + 1
-    total = int(lengths.sum())
-    starts = np.repeat(np.cumsum(lengths) - lengths, lengths)
-    j = np.arange(total) - starts
-    frame = np.repeat(np.arange(n), lengths)
-    kk = np.repeat(k, lengths)
-    src = np.where(j < kk, s_idx[np.minimum(j, len(s_idx) - 1)], frame)
-    return com[src], lengths
+    if step_s <= 0 or n == 1:
+        return np.arange(n)
+    sample_t = t[0] + np.arange(0.0, (t[-1] - t[0]) + 0.5 * step_s, step_s)
+    rows = np.unique(np.clip(np.searchsorted(t, sample_t - 1e-9), 0, n - 1))
+    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+
+
+def _trail(com: np.ndarray, rows: np.ndarray) -> list[np.ndarray]:
+    """The growing CoM trail: at update r, the CoM at updates 0..r (one strip per update)."""
+    pts = com[rows]
+    return [pts[: r + 1] for r in range(len(rows))]
 
 
 def _send_scalar(rec: rr.RecordingStream, path: str, times: rr.TimeColumn, values: np.ndarray,
@@ -247,7 +248,8 @@ def log_run(
     idx = frame_indices(len(tr.t), stride)
     n = len(idx)
     t = np.ascontiguousarray(tr.t[idx], dtype=np.float64)
-    times = rr.TimeColumn(TIMELINE, duration=t)
+    # nanoseconds, rounded (Rerun would truncate float seconds: 1.025 s → 1.024999999 s)
+    times = rr.TimeColumn(TIMELINE, duration=np.round(t * 1e9).astype(np.int64).astype("timedelta64[ns]"))
     q = np.ascontiguousarray(tr.q[idx])
     pts = model.joint_positions(q)  # (n, 5, 2)
     com = np.ascontiguousarray(tr.com[idx], dtype=np.float64)
@@ -289,11 +291,12 @@ def log_run(
     rec.log(f"{w}/com", rr.Points2D.from_fields(colors=[com_colour], radii=[0.03], labels=[label or "CoM"],
                                                 show_labels=False, draw_order=[30.0]), static=True)
     rec.send_columns(f"{w}/com", indexes=[times], columns=rr.Points2D.columns(positions=com))
-    trail, lengths = _trail(com, t, TRAIL_STEP_S)
+    rows = _trail_rows(t, TRAIL_STEP_S)
     rec.log(f"{w}/com_path", rr.LineStrips2D.from_fields(colors=[com_colour], radii=[0.006], draw_order=[25.0]),
             static=True)
-    rec.send_columns(f"{w}/com_path", indexes=[times],
-                     columns=rr.LineStrips2D.columns(strips=np.split(trail, np.cumsum(lengths)[:-1])))
+    trail_ns = np.round(t[rows] * 1e9).astype(np.int64).astype("timedelta64[ns]")
+    rec.send_columns(f"{w}/com_path", indexes=[rr.TimeColumn(TIMELINE, duration=trail_ns)],
+                     columns=rr.LineStrips2D.columns(strips=_trail(com, rows)))
 
     # ---- forces ----------------------------------------------------------------------------
     fc = np.asarray(tr.force_chair[idx], dtype=np.float64)
@@ -395,11 +398,13 @@ def blueprint_multi(run_names: Sequence[str], n_synergies: int, with_strategy_ma
     no_legend = rrb.PlotLegend(visible=False)
 
     body = _body_view(each("world/**"), "bodies (all runs)")
-    left_views: list[Any] = [body, rrb.TextDocumentView(origin="/outcome", name="runs")]
+    runs_doc = rrb.TextDocumentView(origin="/outcome", name="runs")
+    left_views: list[Any] = [body, runs_doc]
     shares = [3, 1]
     if with_strategy_map:
-        left_views.insert(1, rrb.Spatial2DView(origin="/sweep", name="strategy map"))
-        shares = [3, 2, 1]
+        smap = rrb.Spatial2DView(origin="/sweep", contents=["+ /sweep/strategy_map/**"], name="strategy map (hover a point)")
+        left_views = [body, smap, rrb.Tabs(runs_doc, rrb.TextDocumentView(origin="/sweep/legend", name="map legend"))]
+        shares = [3, 2, 1.2]
     angles = rrb.Horizontal(*[
         rrb.TimeSeriesView(name=f"{j} angle (rad)", contents=each(f"joints/angle/{j}") + each(f"joints/reference/{j}"),
                            plot_legend=no_legend)
@@ -551,7 +556,7 @@ class StrategyMap:
             sel = sorted(self.selected)
             rec.log(f"{base}/selected", rr.Points2D(xy[sel], colors=[run_colours.get(self.selected[i], (0, 0, 0)) for i in sel],
                                                     radii=[0.035], labels=[self.selected[i] for i in sel],
-                                                    show_labels=len(sel) <= 12, draw_order=[5.0]), static=True)
+                                                    show_labels=False, draw_order=[5.0]), static=True)
         frame = [[[-0.08, -0.08], [1.08, -0.08]], [[-0.08, -0.08], [-0.08, 1.08]]]
         rec.log(f"{base}/axes", rr.LineStrips2D(frame, colors=[(120, 120, 120)], radii=[0.003]), static=True)
         tick_pos = [[u, -0.14] for u, _ in xt] + [[-0.2, u] for u, _ in yt]
