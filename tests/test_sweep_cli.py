@@ -101,6 +101,7 @@ def test_different_spec_into_same_directory_is_refused(tmp_path: Path) -> None:
     junk.mkdir()
     (junk / "x.txt").write_text("x")
     assert_clean_error(cli("sweep", str(spec), "--out", str(junk)), "not a synstand sweep directory")
+    assert sorted(f.name for f in junk.iterdir()) == ["x.txt"]  # nothing of ours left there
 
 
 def test_dry_run_prints_points_and_estimate(tmp_path: Path) -> None:

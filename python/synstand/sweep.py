@@ -527,6 +527,13 @@ _WORKER_ENGINES: dict[tuple[str, str], tuple[_core.SweepEngine, dict]] = {}
 
 def _dask_chunk_task(out_dir: str, sweep_id: str, chunk: int, chunk_size: int) -> dict[str, int]:
     """A Dask task: run one chunk from the directory's plan and write its part."""
+    try:
+        return _dask_chunk(out_dir, sweep_id, chunk, chunk_size)
+    except SynstandError as e:  # the extension's exception class does not unpickle on the client
+        raise ValueError(f"chunk {chunk}: {e}") from None
+
+
+def _dask_chunk(out_dir: str, sweep_id: str, chunk: int, chunk_size: int) -> dict[str, int]:
     key = (out_dir, sweep_id)
     if key not in _WORKER_ENGINES:
         out = Path(out_dir)
@@ -726,6 +733,8 @@ def run(
     threads = threads or default_threads()
     if threads < 1:
         raise SynstandError(f"threads = {threads} is out of range: allowed ≥ 1")
+    if out.exists() and not (out / "sweep.json").exists() and any(f.name != ".lock" for f in out.iterdir()):
+        raise SynstandError(f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an empty or new directory")
     out.mkdir(parents=True, exist_ok=True)
     with _Lock(out):
         plan, manifest, _ = prepare(spec, out, chunk_size)
