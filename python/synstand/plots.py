@@ -240,7 +240,7 @@ def strategy_map(
                 if fv is None or sl.facet is None or _paper_in_facet(sl.facet, fv, lab):
                     a.plot(px, py, marker="*", ms=13, mfc="white", mec="black", ls="none")
                     a.annotate(lab, (px, py), textcoords="offset points", xytext=(6, 6), fontsize=7)
-    fig.suptitle((title + "\n" if title else "") + sl.describe() + (" — ★ the paper's Fig. 8 points" if paper else ""), fontsize=9)
+    fig.suptitle((title + "\n" if title else "") + sl.describe() + (" — ★ the paper's Fig. 8 points" + (" (projected: pooled axes)" if sl.aggregated else "") if paper else ""), fontsize=9)
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
