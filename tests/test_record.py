@@ -205,8 +205,9 @@ def test_several_runs_hold_every_run(tmp_path, three_runs):
 
 def test_write_runs_rejects_bad_names(tmp_path, three_runs):
     name, m, res = three_runs[0]
-    with pytest.raises(ValueError, match="run name"):
-        record.write_runs(tmp_path / "a.rrd", [("bad name/x", m, res)])
+    for bad in ("bad/name", "", "tab\there"):
+        with pytest.raises(ValueError, match="run name"):
+            record.write_runs(tmp_path / "a.rrd", [(bad, m, res)])
     with pytest.raises(ValueError, match="duplicate"):
         record.write_runs(tmp_path / "b.rrd", [(name, m, res), (name, m, res)])
     with pytest.raises(ValueError, match="no runs"):
@@ -229,3 +230,11 @@ def test_trajectory_frame(run):
     assert df.height == len(run.trajectory.t)
     assert df["com_y"][-1] == run.trajectory.com[-1, 1]
     assert {"q_knee", "activation_VAS", "synergy_3", "torque_impedance_hip", "force_floor_y"} <= set(df.columns)
+
+
+def test_run_names_with_other_characters_are_escaped(tmp_path, three_runs):
+    _, m, res = three_runs[2]
+    p = record.write_runs(tmp_path / "esc.rrd", [("d3_+50ms", m, res), ("d3 0 ms", m, res)])
+    data = read(p)
+    assert "/runs/d3_\\+50ms/world/body" in data and "/runs/d3\\ 0\\ ms/com/y" in data
+    assert "`d3_+50ms`" in data["/outcome"]["static"]["TextDocument:text"][0]

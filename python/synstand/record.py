@@ -101,7 +101,7 @@ FLOOR_FORCE_COLOUR: Rgb = (90, 90, 90)
 _BODY_X_RANGE = (-0.85, 0.75)
 _BODY_Y_RANGE = (-1.95, 0.12)
 _FLIP_Y = rr.Transform3D(mat3x3=[[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
-_NAME_RE = re.compile(r"^[A-Za-z0-9_.+\-]+$")
+_NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 KEY_METRICS = (
     "seat_off_time_s", "com_x_at_seat_off_m", "time_com_reaches_eta_s", "max_com_height_m",
@@ -133,17 +133,18 @@ def frame_indices(n_frames: int, stride: int = 1) -> np.ndarray:
 
 
 def check_run_name(name: str) -> str:
-    """Run names become entity-path parts: letters, digits and `_ . + -` only."""
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise ValueError(
-            f"run name {name!r}: use letters, digits and _ . + - only (it becomes the entity path runs/<name>/)"
-        )
-    return name
+    """A run name becomes one entity-path part, ``runs/<part>/``: any text without "/" and
+    control characters. Returns that part: the name itself when made of letters, digits and
+    ``_ . -`` (e.g. ``d3_-50ms``), else Rerun's escaped form (``d3_+50ms`` → ``d3_\\+50ms``)."""
+    if not isinstance(name, str) or not name.strip() or "/" in name or any(ord(c) < 32 for c in name):
+        raise ValueError(f"run name {name!r}: give a non-empty name without '/' (it becomes the entity path runs/<name>/)")
+    return name if _NAME_RE.match(name) else rr.escape_entity_path_part(name)
 
 
 def safe_run_name(text: str) -> str:
-    """Turn any text into a valid run name (other characters become `_`)."""
-    s = re.sub(r"[^A-Za-z0-9_.+\-]+", "_", text).strip("_")
+    """Turn any text into a plain run name (characters other than letters, digits, `_ . -`
+    become `_`)."""
+    s = re.sub(r"[^A-Za-z0-9_.\-]+", "_", text).strip("_")
     return s or "run"
 
 
@@ -400,7 +401,7 @@ def blueprint_multi(run_names: Sequence[str], n_synergies: int, with_strategy_ma
     body = _body_view(each("world/**"), "bodies (all runs)")
     runs_doc = rrb.TextDocumentView(origin="/outcome", name="runs")
     left_views: list[Any] = [body, runs_doc]
-    shares = [3, 1]
+    shares = [2.4, 1.2]
     if with_strategy_map:
         smap = rrb.Spatial2DView(origin="/sweep", contents=["+ /sweep/strategy_map/**"], name="strategy map (hover a point)")
         left_views = [body, smap, rrb.Tabs(runs_doc, rrb.TextDocumentView(origin="/sweep/legend", name="map legend"))]
@@ -472,14 +473,14 @@ def write_runs(path: str | Path, runs: Sequence[tuple[str, Model, Result]], *, s
                title: str | None = None, params: Mapping[str, Mapping[str, Any]] | None = None,
                strategy_map: StrategyMap | None = None) -> Path:
     """Several runs → one .rrd, each under ``runs/<name>/`` in its own colour, overlaid as in the
-    paper's Fig. 8. `runs`: [(run name, model, result)], names unique, made of letters, digits
-    and `_ . + -` (e.g. ``d3_-50ms``). `params`: optional {run name: {parameter: value}} shown in
+    paper's Fig. 8. `runs`: [(run name, model, result)], names unique, without "/" (e.g.
+    ``d3_-50ms``; see `check_run_name` for other characters). `params`: optional {run name: {parameter: value}} shown in
     each run's outcome document. Returns the path."""
     runs = list(runs)
     if not runs:
         raise ValueError("write_runs: no runs to record")
-    names = [check_run_name(r[0]) for r in runs]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    names = [check_run_name(r[0]) for r in runs]  # entity-path parts
+    dup = sorted({r[0] for r, n in zip(runs, names) if names.count(n) > 1})
     if dup:
         raise ValueError(f"write_runs: duplicate run names {dup}")
     colours = [RUN_COLOURS[i % len(RUN_COLOURS)] for i in range(len(runs))]
@@ -489,13 +490,13 @@ def write_runs(path: str | Path, runs: Sequence[tuple[str, Model, Result]], *, s
     out = _Recording(path, title, blueprint_multi(names, n_syn, strategy_map is not None, _synergy_names(widest)))
     ok = False
     try:
-        for (name, model, result), c in zip(runs, colours):
-            log_run(out.rec, model, result, prefix=f"runs/{name}/", name=name, colour=c, stride=stride,
+        for (name, model, result), part, c in zip(runs, names, colours):
+            log_run(out.rec, model, result, prefix=f"runs/{part}/", name=name, colour=c, stride=stride,
                     params=(params or {}).get(name))
         out.rec.log("outcome", rr.TextDocument(_summary_markdown(runs, colours, title), media_type=rr.MediaType.MARKDOWN),
                     static=True)
         if strategy_map is not None:
-            strategy_map.log(out.rec, dict(zip(names, colours)))
+            strategy_map.log(out.rec, {r[0]: c for r, c in zip(runs, colours)})
         ok = True
     finally:
         out.close(ok)
