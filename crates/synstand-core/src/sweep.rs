@@ -108,6 +108,8 @@ pub struct Plan {
     base_values: Vec<f64>,
     /// Hash state after the model's non-numeric content and the parameter names.
     id_prefix: Sha256,
+    /// Every axis is a synergy shift/scale slot (no per-point validation needed).
+    fast_only: bool,
 }
 
 /// Digest of everything in a model that is not a numeric parameter (name, choices, data
@@ -252,7 +254,8 @@ impl Plan {
         id_prefix.update(crate::ENGINE_VERSION.as_bytes());
         id_prefix.update([0u8]);
         id_prefix.update(structure_digest(&base)?);
-        Ok(Plan { base, duration_s, blocks, strides, axes, n_points: n, base_values, id_prefix })
+        let fast_only = axes.iter().all(|a| !matches!(a.slot, Slot::Generic(_)));
+        Ok(Plan { base, duration_s, blocks, strides, axes, n_points: n, base_values, id_prefix, fast_only })
     }
 
     pub fn n_points(&self) -> u64 {
@@ -299,13 +302,19 @@ impl Plan {
     }
 
     /// The model of point `i` (validated: cross-field constraints hold).
+    ///
+    /// When every axis is a synergy onset shift or amplitude scale, the full validation is
+    /// skipped: the base model was validated, every axis value was range-checked when the
+    /// plan was built, and these two fields take part in no cross-field rule.
     pub fn model_at(&self, i: u64) -> Result<Model> {
         let vals = self.point_values(i)?;
         let mut m = self.base.clone();
         for (a, v) in self.axes.iter().zip(&vals) {
             a.slot.set(&mut m, *v)?;
         }
-        m.validate().map_err(|e| ModelError::invalid(format!("sweep point {i}"), format!("{} → {e}", self.describe(&vals))))?;
+        if !self.fast_only {
+            m.validate().map_err(|e| ModelError::invalid(format!("sweep point {i}"), format!("{} → {e}", self.describe(&vals))))?;
+        }
         Ok(m)
     }
 
@@ -436,6 +445,25 @@ mod tests {
             }
             assert_eq!(p.model_at(i).unwrap(), m);
         }
+    }
+
+    #[test]
+    fn fast_only_points_are_valid_models() {
+        let m = Model::default();
+        let p = Plan::new(
+            m,
+            vec![
+                Block { paths: vec!["synergy.1.onset_shift_s".into()], values: vec![-5.0, 5.0] },
+                Block { paths: vec!["synergy.2.amplitude_scale".into()], values: vec![0.0, 10.0] },
+            ],
+            None,
+        )
+        .unwrap();
+        assert!(p.fast_only);
+        for i in 0..p.n_points() {
+            p.model_at(i).unwrap().validate().unwrap();
+        }
+        assert!(!grid().fast_only);
     }
 
     #[test]
