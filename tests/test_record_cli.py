@@ -226,3 +226,11 @@ def test_record_real_sweep_directory(tmp_path, capsys, monkeypatch):
     assert last_scalar(e[f"/runs/{runs[0]}/com/y"]) == pytest.approx(stored["final_com_y_m"][1], abs=1e-12)
     r = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display check is for Linux")
+def test_view_without_a_display_says_what_to_do(good_rrd, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    code, _, err = run_cli(["view", str(good_rrd)], capsys, monkeypatch)
+    assert code != 0 and "no display" in err and "--web" in err

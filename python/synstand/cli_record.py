@@ -201,7 +201,8 @@ def screenshot(rrd: Path, png: Path, time_s: float | None, settle_s: float = 2.0
 @click.option("--screenshot", "png", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Save a PNG of the viewer (headless; no window) instead of opening it.")
 @click.option("--time", "time_s", type=float, default=None, help="With --screenshot: time cursor on sim_time, s.")
-def view_cmd(rrd, check, png, time_s) -> None:
+@click.option("--web", is_flag=True, help="Serve Rerun's web viewer (open the printed http://… address in a browser).")
+def view_cmd(rrd, check, png, time_s, web) -> None:
     """Open a .rrd in the Rerun viewer bundled with rerun-sdk (the file is validated first)."""
     from synstand.record import check_rrd
 
@@ -215,6 +216,16 @@ def view_cmd(rrd, check, png, time_s) -> None:
         screenshot(rrd, png, time_s)
         click.echo(f"screenshot → {png}")
         return
+    if web:
+        code = subprocess.call([_viewer_executable(), "--web-viewer", str(rrd)])
+        if code not in (0, 130, -2):  # Ctrl-C ends the server
+            raise click.ClickException(f"the Rerun web viewer exited with code {code}")
+        return
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise click.ClickException(
+            "no display (DISPLAY and WAYLAND_DISPLAY are unset): use --web for the browser viewer, "
+            "--screenshot PNG for a picture, or open the file on a machine with a screen"
+        )
     code = subprocess.call([_viewer_executable(), str(rrd)])
     if code != 0:
         raise click.ClickException(f"the Rerun viewer exited with code {code}")
