@@ -238,3 +238,9 @@ def test_run_names_with_other_characters_are_escaped(tmp_path, three_runs):
     data = read(p)
     assert "/runs/d3_\\+50ms/world/body" in data and "/runs/d3\\ 0\\ ms/com/y" in data
     assert "`d3_+50ms`" in data["/outcome"]["static"]["TextDocument:text"][0]
+
+
+def test_run_colours_stay_distinct_beyond_the_palette():
+    for n in (1, 5, 10, 11, 50):
+        c = record.run_colours(n)
+        assert len(c) == n and len(set(c)) == n

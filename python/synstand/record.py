@@ -120,6 +120,15 @@ def _shade(c: Rgb, f: float) -> Rgb:
     return tuple(int(round(v * (1 + f))) for v in c)  # type: ignore[return-value]
 
 
+def run_colours(n: int) -> list[Rgb]:
+    """A distinct colour per run: Tableau 10 up to 10 runs, evenly spaced hues beyond."""
+    if n <= len(RUN_COLOURS):
+        return list(RUN_COLOURS[:n])
+    import colorsys
+
+    return [tuple(int(round(255 * c)) for c in colorsys.hsv_to_rgb(i / n, 0.75, 0.95)) for i in range(n)]  # type: ignore[misc]
+
+
 def frame_indices(n_frames: int, stride: int = 1) -> np.ndarray:
     """The trajectory rows a recording logs: every `stride`-th row and always the last."""
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
@@ -403,7 +412,8 @@ def blueprint_multi(run_names: Sequence[str], n_synergies: int, with_strategy_ma
     left_views: list[Any] = [body, runs_doc]
     shares = [2.4, 1.2]
     if with_strategy_map:
-        smap = rrb.Spatial2DView(origin="/sweep", contents=["+ /sweep/strategy_map/**"], name="strategy map (hover a point)")
+        smap = rrb.Spatial2DView(origin="/sweep", contents=["+ /sweep/strategy_map/**"], name="strategy map (hover a point)",
+                                 visual_bounds=rrb.VisualBounds2D(x_range=[-0.45, 1.2], y_range=[-1.25, 0.38]))
         left_views = [body, smap, rrb.Tabs(runs_doc, rrb.TextDocumentView(origin="/sweep/legend", name="map legend"))]
         shares = [3, 2, 1.2]
     angles = rrb.Horizontal(*[
@@ -483,7 +493,7 @@ def write_runs(path: str | Path, runs: Sequence[tuple[str, Model, Result]], *, s
     dup = sorted({r[0] for r, n in zip(runs, names) if names.count(n) > 1})
     if dup:
         raise ValueError(f"write_runs: duplicate run names {dup}")
-    colours = [RUN_COLOURS[i % len(RUN_COLOURS)] for i in range(len(runs))]
+    colours = run_colours(len(runs))
     n_syn = max(m.n_synergies for _, m, _ in runs)
     title = title or f"synstand: {len(runs)} runs"
     widest = max((m for _, m, _ in runs), key=lambda m: m.n_synergies)
