@@ -1,6 +1,8 @@
 """EMG chain (PAPER.md §7, MODEL.md "EMG and synergy practice"), scipy.signal.
 
-raw EMG → band-pass 20–450 Hz (4th-order Butterworth, zero-lag `sosfiltfilt`) → full-wave
+raw EMG → spike removal (Hampel filter: a sample more than 8 scaled MADs from the median of its
+21-sample neighbourhood is replaced by that median: isolated electrical spikes; on Gaussian EMG it
+touches ≈ 0.01 % of the samples and changes the mean rectified value by ≈ 0.01 %) → band-pass 20–450 Hz (4th-order Butterworth, zero-lag `sosfiltfilt`) → full-wave
 rectification → 2nd-order Butterworth low-pass 25 Hz applied forwards and backwards (zero lag;
 the paper's envelope filter; being applied twice its gain at 25 Hz is 1/2, not 1/√2) → per-muscle
 normalisation (to an MVC envelope when known, else to the muscle's peak over all trials of the
@@ -31,6 +33,25 @@ def _check_len(x: np.ndarray, order: int, what: str) -> None:
         raise ValueError(f"{what}: {x.shape[-1]} samples is too short to filter (needs > {need})")
 
 
+HAMPEL_WINDOW = 21
+HAMPEL_SIGMAS = 8.0
+
+
+def despike(x: Any, window: int = HAMPEL_WINDOW, n_sigmas: float = HAMPEL_SIGMAS) -> tuple[np.ndarray, int]:
+    """Hampel filter along the last axis: (cleaned signal, number of samples replaced)."""
+    from scipy.ndimage import median_filter
+
+    x = np.asarray(x, dtype=float)
+    size = [1] * x.ndim
+    size[-1] = int(window)
+    med = median_filter(x, size=size, mode="nearest")
+    dev = np.abs(x - med)
+    mad = 1.4826 * median_filter(dev, size=size, mode="nearest")
+    bad = dev > n_sigmas * np.maximum(mad, 1e-300)
+    y = np.where(bad, med, x)
+    return y, int(bad.sum())
+
+
 def bandpass(x: Any, fs: float, band_hz: tuple[float, float] = BAND_HZ, order: int = BAND_ORDER) -> np.ndarray:
     """Zero-lag Butterworth band-pass along the last axis (`order` per pass)."""
     x = np.asarray(x, dtype=float)
@@ -56,10 +77,11 @@ def lowpass(x: Any, fs: float, cutoff_hz: float = ENVELOPE_HZ, order: int = ENVE
     return signal.sosfiltfilt(sos, x, axis=-1)
 
 
-def envelope(raw: Any, fs: float, band_hz: tuple[float, float] = BAND_HZ, cutoff_hz: float = ENVELOPE_HZ) -> np.ndarray:
-    """Linear envelope: band-pass, rectify, low-pass (all zero lag). Clipped at ≥ 0 (the low-pass of
-    a non-negative signal can undershoot by a hair)."""
-    return np.maximum(lowpass(rectify(bandpass(raw, fs, band_hz)), fs, cutoff_hz), 0.0)
+def envelope(raw: Any, fs: float, band_hz: tuple[float, float] = BAND_HZ, cutoff_hz: float = ENVELOPE_HZ, remove_spikes: bool = True) -> np.ndarray:
+    """Linear envelope: (spike removal,) band-pass, rectify, low-pass (all zero lag). Clipped at ≥ 0
+    (the low-pass of a non-negative signal can undershoot by a hair)."""
+    x = despike(raw)[0] if remove_spikes else raw
+    return np.maximum(lowpass(rectify(bandpass(x, fs, band_hz)), fs, cutoff_hz), 0.0)
 
 
 def normalise(envelopes: Sequence[Mapping[str, np.ndarray]], mvc: Mapping[str, float] | None = None) -> tuple[list[dict[str, np.ndarray]], dict[str, float]]:

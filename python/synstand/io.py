@@ -225,6 +225,30 @@ def _fill_gaps(name: str, x: np.ndarray, rate: float, max_fill_s: float, file: s
     return y
 
 
+def _declared_size(path: Path) -> tuple[int, int] | None:
+    """(frames the header declares, bytes the data need up to the last frame), from the raw C3D
+    header (Intel byte order only; None otherwise). ezc3d silently reads what is there of a
+    truncated file, so the size is checked against the header here."""
+    import struct
+
+    raw = path.read_bytes()[:512 * 3]
+    if len(raw) < 512:
+        return None
+    pblock = raw[0]
+    if pblock < 2 or len(raw) < (pblock - 1) * 512 + 4:
+        return None
+    proc = raw[(pblock - 1) * 512 + 3]
+    if proc != 84:  # 84 = Intel; DEC/MIPS: not checked
+        return None
+    n_pts, n_an, first, last = struct.unpack_from("<HHHH", raw, 2)
+    scale = struct.unpack_from("<f", raw, 12)[0]
+    data_start = struct.unpack_from("<H", raw, 16)[0]
+    n_frames = last - first + 1
+    word = 4 if scale < 0 else 2
+    need = (data_start - 1) * 512 + n_frames * (4 * n_pts + n_an) * word
+    return n_frames, need
+
+
 def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None = None) -> Trial:
     """Read one C3D trial into a `Trial` using a label mapping (dict, path, or None = default)."""
     import ezc3d
@@ -234,6 +258,9 @@ def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None 
     m = mapping if isinstance(mapping, Mapping) else load_mapping(mapping)
     if not p.is_file():
         raise TrialError(f"{p}: no such file")
+    declared = _declared_size(p)
+    if declared is not None and p.stat().st_size < declared[1]:
+        raise TrialError(f"{file}: truncated: {p.stat().st_size} bytes, the header's {declared[0]} frames need {declared[1]}")
     try:
         c = ezc3d.c3d(str(p))
     except Exception as e:  # ezc3d raises RuntimeError / IOError with terse messages
@@ -245,7 +272,7 @@ def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None 
     want = m.get("rates", {})
     for key, have in (("markers_hz", rate_m), ("analog_hz", rate_a)):
         if key in want and abs(float(want[key]) - have) > 1e-6 * max(1.0, have):
-            raise TrialError(f"{file}: {key.replace('_hz', '')} rate is {have:g} Hz, the mapping expects {float(want[key]):g} Hz ([rates] {key})")
+            raise TrialError(f"{file}: {'marker' if key == 'markers_hz' else 'analog'} rate is {have:g} Hz, the mapping expects {float(want[key]):g} Hz ([rates] {key})")
     if rate_m <= 0:
         raise TrialError(f"{file}: marker rate {rate_m:g} Hz is invalid")
     pts = np.asarray(c["data"]["points"], dtype=float)

@@ -26,8 +26,8 @@ Each trial (`generate`):
   along it, `inverse.closed_loop_torque`); else the drive itself.
 - **EMG** at 1 kHz for the 11 surface muscles (IL is deep: not recorded): gain_i · (m_i(t) · n(t) +
   `baseline_noise` · n_b(t)) with n a unit-RMS 30–250 Hz band-limited Gaussian carrier, n_b white,
-  gain_i ∈ [0.2, 1.0] mV; with probability `artefact_prob` per channel a motion artefact (a 2–4 Hz
-  half-sine burst, 3× gain) and with the same probability 1–3 electrical spikes (1 ms, 15× gain).
+  gain_i ∈ [0.2, 1.0] mV; with probability `artefact_prob` per channel a motion artefact (two
+  cycles of a 2–4 Hz sine under a Hann window, 3× gain: mostly removed by the 20 Hz high-pass) and with the same probability 1–3 electrical spikes (1 ms, 15× gain).
   The envelope at full activation (an emulated MVC trial, same chain) is written to the mapping's
   [mvc] table.
 
@@ -63,7 +63,7 @@ class Variability:
     lean_sd: float = 0.03  # rad, extra hip flexion during the movement (trunk: half)
     amplitude_sd: float = 0.08
     onset_sd_s: float = 0.015
-    marker_noise_m: float = 0.001
+    marker_noise_m: float = 0.0005
     plate_noise_n: float = 2.0
     baseline_noise: float = 0.01  # fraction of full activation (MVC)
     artefact_prob: float = 0.1
@@ -241,8 +241,10 @@ def generate(
             if rng.random() < var.artefact_prob:
                 f = rng.uniform(2.0, 4.0)
                 t0 = rng.uniform(0.2, tau[-1] - 0.5)
-                seg = (tau >= t0) & (tau < t0 + 0.5 / f)
-                x[seg] += 3.0 * np.sin(2 * np.pi * f * (tau[seg] - t0))
+                span = 2.0 / f  # two cycles under a Hann window: movement artefact, mostly below 10 Hz
+                seg = (tau >= t0) & (tau < t0 + span)
+                u = (tau[seg] - t0) / span
+                x[seg] += 3.0 * np.sin(np.pi * u) ** 2 * np.sin(2 * np.pi * f * (tau[seg] - t0))
             if rng.random() < var.artefact_prob:
                 for _ in range(int(rng.integers(1, 4))):
                     x[int(rng.integers(0, len(tau)))] += 15.0 * rng.choice([-1.0, 1.0])
