@@ -86,6 +86,13 @@ def test_rows_equal_individual_simulate_calls(tmp_path: Path) -> None:
         assert (row["label"], row["strategy"], row["stays_up"], row["fall_direction"]) == (o.label, o.strategy, o.stays_up, o.fall_direction)
         for name in synstand.METRIC_NAMES:
             assert np.float64(row[name]).view(np.uint64) == np.float64(o.metrics[name]).view(np.uint64), name
+    # The stored point models reproduce the rows too.
+    m7 = sweep.point_model(out, 7)
+    o7 = synstand.simulate(m7, duration_s=1.2, record=False).outcome
+    row7 = df.filter(pl.col("point_index") == 7).row(0, named=True)
+    assert m7.get("synergy.3.onset_shift_s") == row7["synergy.3.onset_shift_s"]
+    assert np.float64(o7.metrics["max_com_height_m"]).view(np.uint64) == np.float64(row7["max_com_height_m"]).view(np.uint64)
+    assert sweep.base_model(out).get("synergy.3.onset_shift_s") == 0.0
     # Same parameters, same run id; different parameters, different ids.
     assert df["run_id"].n_unique() == df.height
     assert all(len(x) == 64 for x in df["run_id"])

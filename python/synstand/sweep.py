@@ -872,6 +872,22 @@ def load_trajectories(dir: str | Path, lazy: bool = False) -> pl.DataFrame | pl.
     return lf if lazy else lf.collect()
 
 
+def base_model(dir: str | Path) -> Model:
+    """The sweep's base model (model file + [set]); raises if it changed since the sweep."""
+    d = Path(dir)
+    _manifest(d)
+    return _model_from_plan(json.loads((d / "plan.json").read_text()))
+
+
+def point_model(dir: str | Path, point_index: int) -> Model:
+    """The exact model of one sweep point (re-simulate it with `synstand.simulate(m,
+    duration_s=sweep duration)` to get its row back, bit for bit)."""
+    d = Path(dir)
+    _manifest(d)
+    plan = json.loads((d / "plan.json").read_text())
+    return Model(_engine_from_plan(plan, 1).model_at(int(point_index)))
+
+
 def nominal_values(dir: str | Path) -> dict[str, float]:
     """Each axis's value in the base model (the paper's 'other parameters nominal')."""
     d = Path(dir)
