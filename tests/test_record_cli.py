@@ -226,6 +226,11 @@ def test_record_real_sweep_directory(tmp_path, capsys, monkeypatch):
     assert last_scalar(e[f"/runs/{runs[0]}/com/y"]) == pytest.approx(stored["final_com_y_m"][1], abs=1e-12)
     r = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    # the stored label is an Enum column: text comparison works in the condition
+    lab = stored["label"][1]
+    cond = f"label = '{lab}' AND \"synergy.3.onset_shift_s\" > 0"
+    code, so, err = run_cli(["record", str(d), "--where", cond, "--out", str(tmp_path / "lab.rrd")], capsys, monkeypatch)
+    assert code == 0 and "recorded 1 run(s)" in so, err
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display check is for Linux")

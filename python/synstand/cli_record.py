@@ -127,8 +127,9 @@ def simulate_cmd(model_path, sets, shifts, scales, duration_s, rrd_path, out_pat
 @click.command("record")
 @click.argument("sweep_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--where", "where", default=None, metavar="SQL",
-              help="Polars SQL condition on the sweep's columns, e.g. "
-                   "'\"synergy.3.onset_shift_s\" < 0 AND label = ''stood_up'''.")
+              help="Polars SQL condition on the sweep's columns; double-quote dotted names, single-quote "
+                   "text. In a shell: --where \"\\\"synergy.3.onset_shift_s\\\" < 0 AND label = 'stood_up'\" "
+                   "(default: every row).")
 @click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="The .rrd to write.")
 @click.option("--limit", type=click.IntRange(min=1), default=50, show_default=True,
