@@ -36,6 +36,8 @@ BAD_SPECS = {
     "out_of_range_consistency": (HEAD + '[axes]\n"postural.delay_s" = [0.1, 0.0005]\n', ['axes."postural.delay_s"[1]', "postural.delay_s"]),
     "wrong_type_text": (HEAD + '[axes]\n"chair.height_m" = ["high"]\n', ['axes."chair.height_m"[0]', "text"]),
     "wrong_type_bool": (HEAD + '[axes]\n"chair.height_m" = [true]\n', ['axes."chair.height_m"[0]', "boolean"]),
+    "text_choice_axis": (HEAD + '[axes]\n"impedance.form" = ["none", "reference"]\n', ['axes."impedance.form"', "text choice", "[set]"]),
+    "bad_set_value": (HEAD + '[set]\n"impedance.form" = "sideways"\n[axes]\n"chair.height_m" = [0.5]\n', ['set."impedance.form"', "'sideways' is not allowed"]),
     "wrong_type_axis": (HEAD + '[axes]\n"chair.height_m" = 0.5\n', ['axes."chair.height_m"', "expected a list"]),
     "wrong_type_duration": ('[sweep]\nname = "bad"\nduration_s = "3 s"\n[axes]\n"chair.height_m" = [0.5]\n', ["sweep.duration_s"]),
     "duplicate_axis_quoted_and_dotted": (

@@ -244,6 +244,9 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         seen.add(p)
         if p in sets:
             raise _err(where, "both swept here and fixed in [set]: choose one")
+        choices = dict(base.choices())
+        if p in choices:
+            raise _err(where, f"a text choice (now {choices[p]!r}): only numeric parameters can be axes; fix it in [set], or run one sweep per choice")
         if p not in known:
             try:
                 base.get(p)
