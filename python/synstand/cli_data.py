@@ -54,7 +54,7 @@ def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, sy
     so = [x for x in s["seat_off_s"]]
     con.print(f"wrote {n_trials} trials to {out}/ (trial_01.c3d …), mapping.toml, ground_truth.npz, ground_truth_synergies.toml")
     con.print(f"seat-off {min(so):.3f} … {max(so):.3f} s (trial time); ground truth: {s['W'].shape[1]} synergies of model '{model.name}'")
-    con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]")
+    con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]", soft_wrap=True)
 
 
 def _summary(ex, out: Path) -> None:
@@ -80,7 +80,7 @@ def _summary(ex, out: Path) -> None:
     con.print(t)
     con.print(f"one-way ANOVA across N: F = {a.choice.anova_f:.4g}, p = {a.choice.anova_p:.3g}")
     con.print(f"chosen N = [bold]{a.n}[/bold] (rule: {a.choice.rule}{'' if a.choice.met else '; NOT met: largest N tried'}); "
-              f"the common VAF ≥ 90 % rule gives N = {a.n_vaf90}")
+              f"the common VAF ≥ 90 % rule gives N = {a.n_vaf90}", soft_wrap=True)
     s = Table(title=f"synergies ({ex.source}; activation order; times relative to seat-off)")
     for c in ("synergy", "dominant muscles (weight)", "onset", "rise end", "plateau end", "offset", "amplitude", "fit R²"):
         s.add_column(c)
@@ -101,7 +101,7 @@ def _summary(ex, out: Path) -> None:
               f"EMG normalised to {p.normalisation}; pooled R² of the shared W: {a.pooled_r2:.4f}")
     con.print(f"wrote {out} (times mapped to simulation time: seat-off ↦ {ex.t_seat_off_model_s:.3f} s, the model reference's)")
     if ex.synthetic:
-        con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]")
+        con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]", soft_wrap=True)
 
 
 @click.command("extract")
