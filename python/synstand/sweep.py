@@ -50,6 +50,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import json
+import logging
 import math
 import os
 import platform
@@ -784,7 +785,7 @@ def _run_dask(address: str, plan: dict, manifest: dict, out: Path, todo: list[in
             raise SynstandError(f"--dask {address}: expected local:N with N the number of worker processes") from None
         if nw < 1:
             raise SynstandError(f"--dask {address}: N = {nw} is out of range: allowed ≥ 1")
-        cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
         backend = f"dask local cluster, {nw} worker processes"
     else:
