@@ -57,6 +57,40 @@ def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, sy
     con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]", soft_wrap=True)
 
 
+@subject_group.command("synergies")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="synergy model file to write (TOML)")
+@click.option("--trials", "n_trials", type=click.IntRange(1, 1000), default=17, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="seed of the trials and of the NMF restarts")
+@click.option("--restarts", type=click.IntRange(1, 1000), default=10, show_default=True)
+@click.option("--keep", type=click.Path(file_okay=False, path_type=Path), default=None, help="keep the generated trials in this folder")
+@click.option("--model", "model_path", type=click.Path(exists=True, dir_okay=False), default=None, help="model TOML (default: the default model)")
+def synergies_cmd(out: Path, n_trials: int, seed: int, restarts: int, keep: Path | None, model_path: str | None) -> None:
+    """Regenerate a synergy model from the reference subject: generate → extract, one seed.
+
+    Same seed, same model → the same file, byte for byte. The trials are synthetic: the synergies
+    are the pipeline's recovery of the model's own, not the paper's physiology."""
+    import tempfile
+
+    from synstand import subject, synergy
+
+    model = _model(model_path)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = keep if keep is not None else Path(tmp)
+        with _progress() as prog:
+            task = prog.add_task("generating trials", total=n_trials)
+            s = subject.generate(folder, n_trials=n_trials, seed=seed, model=model, progress=lambda d, t: prog.update(task, completed=d))
+            tasks = {}
+
+            def cb(stage, done, total):
+                if stage not in tasks:
+                    tasks[stage] = prog.add_task({"read": "reading C3D", "kinematics": "kinematics + EMG", "nmf": "NMF N = 1 … 8"}[stage], total=total)
+                prog.update(tasks[stage], completed=done, total=total)
+
+            ex = synergy.from_trials(s["trials"], model=model, restarts=restarts, seed=seed, progress=cb)
+        path = synergy.write_extraction(out, ex, extra_provenance={"command": f"synstand subject synergies --trials {n_trials} --seed {seed} --restarts {restarts}"})
+        _summary(ex, path)
+
+
 def _summary(ex, out: Path) -> None:
     import numpy as np
     from rich.console import Console
@@ -95,6 +129,17 @@ def _summary(ex, out: Path) -> None:
     con.print(f"eq. (15): {len(sol.feasible)} frames, {sol.n_infeasible} infeasible (least violation, max |residual| "
               f"{np.abs(sol.residual[~sol.feasible]).max() if sol.n_infeasible else 0.0:.3g} N·m); feasible frames max |residual| "
               f"{sol.max_residual_feasible_nm:.2g} N·m")
+    pt = Table(title="per trial: seat-off, force plates vs the model's reactions (RMS residual, N), eq. (15)")
+    for c in ("trial", "seat-off (s)", "hip marker − plate (ms)", "seat fwd", "seat up", "feet fwd", "feet up", "infeasible frames"):
+        pt.add_column(c, justify="right")
+    s_, n_ = len(p.names), len(p.t_rel)
+    infe = (~sol.feasible).reshape(s_, n_).sum(axis=1)
+    seat = p.plate_residual_rms_n.get("seat", np.full((s_, 2), np.nan))
+    feet = p.plate_residual_rms_n.get("feet", np.full((s_, 2), np.nan))
+    for k, name in enumerate(p.names):
+        pt.add_row(name, f"{p.seat_off_s[k]:.3f}", f"{(p.seat_off_marker_s[k] - p.seat_off_s[k]) * 1e3:+.0f}", f"{seat[k, 0]:.1f}",
+                   f"{seat[k, 1]:.1f}", f"{feet[k, 0]:.1f}", f"{feet[k, 1]:.1f}", f"{infe[k]}/{n_}")
+    con.print(pt)
     for plate, r in p.plate_residual_rms_n.items():
         con.print(f"{plate} plate vs model reaction: RMS residual forward {r[:, 0].mean():.1f} N, up {r[:, 1].mean():.1f} N (mean over trials)")
     con.print(f"seat-off: plate vs hip marker differ by {np.nanmean(np.abs(p.seat_off_marker_s - p.seat_off_s)) * 1e3:.1f} ms on average; "

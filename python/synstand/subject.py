@@ -23,7 +23,7 @@ Each trial (`generate`):
   (W, patterns). With `torque_consistent` (default) the muscles' true activations are the eq. (15)
   projection of the drive onto the motion's joint torques (the nearest activations, all muscles
   weighted 1, that produce the torques the motion needs less what the model's closed loop adds
-  along it, `inverse.closed_loop_torque`); else the drive itself.
+  along it, `inverse.closed_loop_torque`, unless `closed_loop=False`); else the drive itself.
 - **EMG** at 1 kHz for the 11 surface muscles (IL is deep: not recorded): gain_i · (m_i(t) · n(t) +
   `baseline_noise` · n_b(t)) with n a unit-RMS 30–250 Hz band-limited Gaussian carrier, n_b white,
   gain_i ∈ [0.2, 1.0] mV; with probability `artefact_prob` per channel a motion artefact (two
@@ -154,6 +154,7 @@ def generate(
     synergies: tuple[np.ndarray, Sequence[Mapping[str, Any]]] | None = None,
     variability: Variability = Variability(),
     torque_consistent: bool = True,
+    closed_loop: bool = True,
     progress: Any | None = None,
 ) -> dict[str, Any]:
     """Write `n_trials` synthetic trials (C3D), the mapping and the ground truth into `out`.
@@ -218,7 +219,7 @@ def generate(
         c = np.stack([alpha[j] * fns[j](tr - delta[j]) for j in range(len(pats))])
         m_syn = np.clip(w_true @ c, 0.0, 1.0)
         if torque_consistent:
-            extra = inverse.closed_loop_torque(model, tau, q, qd)
+            extra = inverse.closed_loop_torque(model, tau, q, qd) if closed_loop else None
             sol = inverse.solve_activations(model, q, qd, qdd, m_syn.T, measured=np.ones(12, bool), extra_torque=extra)
             m_true = sol.activation.T
         else:
@@ -270,7 +271,7 @@ def generate(
     np.savez_compressed(out / "ground_truth.npz", **truth)
     syn_mod.write_synergy_toml(out / "ground_truth_synergies.toml", w_true, pats, {
         "note": "ground truth of a synthetic reference subject (" + SYNTHETIC_NOTE + ")",
-        "generator": "synstand.subject.generate", "seed": seed, "n_trials": n_trials, "torque_consistent": torque_consistent,
+        "generator": "synstand.subject.generate", "seed": seed, "n_trials": n_trials, "torque_consistent": torque_consistent, "closed_loop": closed_loop,
         "model": model.name, "model_sources": {f: h for f, h in model.sources},
         "variability": {k: float(v) for k, v in var.__dict__.items()},
     })

@@ -540,6 +540,7 @@ class TrialsExtraction:
     synthetic: bool
     paths: list[str]
     window_s: tuple[float, float]
+    model_info: dict[str, Any] = field(default_factory=dict)
 
     def patterns_sim(self, kind: str = "trapezoid") -> list[dict]:
         """Temporal patterns in simulation time (seat-off ↦ the reference motion's seat-off)."""
@@ -601,7 +602,8 @@ def from_trials(
         w12 = np.zeros((12, ana.n))
         w12[prep.measured] = ana.W
     synthetic = any(tr.meta.get("SYNTHETIC", "").lower() == "true" for tr in trials)
-    return TrialsExtraction(prep, ana, source, w12, inverse.reference_seat_off(model), synthetic, [str(p) for p in paths], tuple(window_s))
+    info = {"name": model.name, "sources": {f: h for f, h in model.sources}}
+    return TrialsExtraction(prep, ana, source, w12, inverse.reference_seat_off(model), synthetic, [str(p) for p in paths], tuple(window_s), info)
 
 
 def write_extraction(path: str | Path, ex: TrialsExtraction, kind: str = "trapezoid", extra_provenance: Mapping[str, Any] | None = None) -> Path:
@@ -616,6 +618,7 @@ def write_extraction(path: str | Path, ex: TrialsExtraction, kind: str = "trapez
     if ex.synthetic:
         prov["note"] = ("extracted from synthetic trials (the reference subject): they show the pipeline recovers what was put "
                         "in, not the paper's physiology")
+    prov["model"] = ex.model_info
     prov["inputs"] = {Path(f).name: hashlib.sha256(Path(f).read_bytes()).hexdigest() for f in ex.paths}
     prov["settings"] = dict(a.settings, source=ex.source, window_s=list(ex.window_s), pattern_kind=kind,
                             emg_normalisation=p.normalisation, closed_loop_torque_subtracted=bool(np.any(p.extra_torque != 0)),
