@@ -50,3 +50,14 @@ def test_malformed_input_is_one_line_error_without_traceback(tmp_path):
     assert p.returncode == 2
     assert "error: bad.c3d: not a readable C3D file" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+def test_subject_synergies_regenerates_byte_identical_files(tmp_path):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"r{k}.toml"
+        r = CliRunner().invoke(main, ["subject", "synergies", "--trials", "2", "--restarts", "2", "--seed", "1", "--out", str(out)])
+        assert r.exit_code == 0, r.output
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    assert b'command = "synstand subject synergies --trials 2 --seed 1 --restarts 2"' in outs[0]

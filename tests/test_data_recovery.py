@@ -51,3 +51,22 @@ def test_generated_trials_carry_the_model_motion_and_forces(tmp_path, model):
     gt = np.load(tmp_path / "ground_truth.npz")
     for k, name in enumerate(p.names):
         assert p.seat_off_s[k] == pytest.approx(float(gt[f"{name}/seat_off_s"]), abs=0.02)
+
+
+def test_full_chain_through_eq15_recovers_torque_consistent_synergies(tmp_path, model):
+    """Through the eq. (15) step too: true synergies derived from the reference motion itself
+    (static optimisation → NMF, N = 4), so that their drive nearly produces the motion's torques;
+    the true activations are its projection onto those torques (open loop here). The projection
+    changes the activations (drive vs truth R² ≈ 0.92), so the bar is cosine ≥ 0.9, not 0.95."""
+    r = model.reference()
+    qdd = np.gradient(r["qd"], r["t"], axis=0)
+    so = inverse.solve_activations(model, r["q"], r["qd"], qdd, np.zeros((len(r["t"]), 12)), measured=np.ones(12, bool))
+    assert so.feasible.all()
+    w, c = synergy.nmf(so.activation.T, 4, restarts=10, seed=0)
+    dt = float(r["t"][1] - r["t"][0])
+    pats = [dict(t0_s=float(r["t"][0]), dt_s=dt, values=c[j]) for j in range(4)]
+    s = subject.generate(tmp_path, n_trials=6, seed=4, model=model, synergies=(w, pats), torque_consistent=True, closed_loop=False)
+    ex = synergy.from_trials(s["trials"], model=model, n_range=range(1, 8), restarts=3, seed=0, closed_loop=False)
+    assert ex.analysis.n == 4, {k: round(float(v.mean()), 4) for k, v in ex.analysis.r2.items()}
+    _, cos = synergy.match(w, ex.W12)
+    assert cos.min() >= 0.9, cos

@@ -19,7 +19,7 @@ no m in the box meets the torques it returns the least violation and flags the f
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 

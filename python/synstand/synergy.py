@@ -458,11 +458,10 @@ def versions() -> dict[str, str]:
     out = {"synstand": synstand.__version__, "engine": synstand.ENGINE_VERSION, "python": platform.python_version(),
            "numpy": numpy.__version__, "scipy": scipy.__version__, "scikit-learn": sklearn.__version__}
     try:
-        import ezc3d  # noqa: F401
         from importlib.metadata import version
 
         out["ezc3d"] = version("ezc3d")
-    except Exception:
+    except Exception:  # not installed: no C3D input was read
         pass
     return out
 
