@@ -226,9 +226,12 @@ impl Tracker {
         self.diverged = true;
     }
 
-    /// Label and stays_up can no longer change.
+    /// Label and stays_up can no longer change. An exit before success does not settle the
+    /// run: the CoM may come back over the feet and reach η, which is a success (success
+    /// comes first in the criteria's order; MODEL.md's −100 ms run dips behind the feet and
+    /// recovers), so stopping there would turn a success into a fall.
     pub fn settled(&self) -> bool {
-        self.diverged || self.exit.is_some() || self.later_fall.is_some()
+        self.diverged || self.later_fall.is_some()
     }
 
     pub fn label(&self) -> Label {

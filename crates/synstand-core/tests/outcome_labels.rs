@@ -143,7 +143,7 @@ fn fell_forward_and_backward() {
     assert_eq!(o.label, Label::FellForward);
     assert_eq!(o.strategy, Strategy::None);
     assert!(!o.stays_up);
-    assert!(tr.settled());
+    assert!(!tr.settled(), "a fall before success is not final: the CoM may still come back and reach η");
     let t_exit = 1.5 + 0.5 * (0.1 / 0.3);
     assert!((metric(&o, "exit_time_s") - t_exit).abs() < 1.5e-3);
     // Out behind.
@@ -252,4 +252,44 @@ fn early_stop_ends_a_settled_run() {
     let end = early.outcome.metric("end_time_s").unwrap();
     assert!((end - fall_t).abs() < 1.5e-3, "stopped at {end}, the fall was at {fall_t}");
     assert!(early.trajectory.unwrap().len() < full.trajectory.unwrap().len());
+}
+
+#[test]
+fn an_exit_that_recovers_is_a_success_and_not_settled() {
+    // MODEL.md (Fig. 8 prototype, −100 ms): after seat-off the CoM dips 9 mm behind the feet
+    // for 47 ms, then recovers over them and reaches η: by the paper's criterion a success.
+    let (c, h) = criteria();
+    let knots = [(0.0, -0.34, 0.68), (1.0, -0.09, 0.75), (1.05, -0.109, 0.8), (1.1, -0.05, 0.85), (1.7, 0.0, 1.03), (2.5, 0.0, 1.03)];
+    let mut tr = Tracker::new(c, h);
+    let mut settled_before_success = false;
+    for i in 0..=2500 {
+        let t = i as f64 * DT;
+        let j = knots.windows(2).position(|w| t >= w[0].0 && t <= w[1].0).unwrap();
+        let (a, b) = (knots[j], knots[j + 1]);
+        let s = (t - a.0) / (b.0 - a.0);
+        let seated = t < 0.9;
+        tr.push(&Sample {
+            t,
+            com: Vec2::new(a.1 + s * (b.1 - a.1), a.2 + s * (b.2 - a.2)),
+            hip_y: if seated { h - 0.06 } else { h },
+            chair_fy: if seated { 600.0 } else { 0.0 },
+            ..Default::default()
+        });
+        if tr.finish().success_time().is_none() && tr.settled() {
+            settled_before_success = true;
+        }
+    }
+    let o = tr.finish();
+    assert!(!metric(&o, "exit_time_s").is_nan(), "the dip is an exit");
+    assert_eq!(o.label, Label::StoodUp, "success comes first in the criteria's order");
+    assert!(!settled_before_success, "an exit before success must not settle the run: early stop would label it a fall");
+}
+
+trait SuccessTime {
+    fn success_time(&self) -> Option<f64>;
+}
+impl SuccessTime for Outcome {
+    fn success_time(&self) -> Option<f64> {
+        self.metric("success_time_s").filter(|v| !v.is_nan())
+    }
 }
