@@ -154,3 +154,27 @@ fn model_md_reference_points() {
         assert!((k.hip - chain.joint_positions(&q)[2]).norm() < 1e-14);
     }
 }
+
+#[test]
+fn whole_body_com_option_adds_the_fixed_feet() {
+    use synstand_core::sim::criteria_com;
+    use synstand_core::Engine;
+    let mut m = Model::default();
+    m.set_choice("outcome.com", "whole_body").unwrap();
+    let e = Engine::new(m.clone());
+    let mut rng = common::Rng::new(59);
+    for _ in 0..20 {
+        let q = rng.vec4(-1.0, 2.0);
+        let moving = e.chain.kinematics(&q, &Vec4::zeros()).com;
+        let feet = Vec2::new(m.body.ankle_x_m + m.body.feet_com_x_m, m.body.ankle_height_m + m.body.feet_com_y_m);
+        let (mm, mf) = (m.total_mass_kg(), m.body.feet_mass_kg);
+        let expect = (moving * mm + feet * mf) / (mm + mf);
+        assert!((criteria_com(&e, moving) - expect).norm() < 1e-14);
+    }
+    // MODEL.md: standing, the whole-body CoM ≈ 1.009 m (1.037 m for the moving segments).
+    let standing = criteria_com(&e, e.chain.kinematics(&Vec4::zeros(), &Vec4::zeros()).com);
+    assert!((standing.y - 1.009).abs() < 2e-3, "{standing:?}");
+    let e2 = Engine::new(Model::default());
+    let c = e2.chain.kinematics(&Vec4::zeros(), &Vec4::zeros()).com;
+    assert_eq!(criteria_com(&e2, c), c, "the default tests the moving segments' CoM");
+}
