@@ -374,3 +374,47 @@ def test_energy_is_conserved_by_a_passive_python_run(model):
     ke = np.array([p.energy(q, qd)[0] for q, qd in zip(tr.q, tr.qd)])
     assert ke.max() > 100.0
     assert np.abs(e - e[0]).max() / ke.max() < 1e-4
+
+
+# Outcome of a given trajectory (the tracker behind simulate, via _core.classify) --------------
+
+
+def _path(knots, seat_off_t, h=0.555, dt=1e-3):
+    t = np.arange(0.0, knots[-1][0] + dt / 2, dt)
+    k = np.array(knots)
+    com = np.column_stack([np.interp(t, k[:, 0], k[:, 1]), np.interp(t, k[:, 0], k[:, 2])])
+    seated = t < seat_off_t
+    hip_y = np.where(seated, h - 0.06, h + 0.1)
+    chair_fy = np.where(seated, 600.0, 0.0)
+    return t, com, hip_y, chair_fy
+
+
+@pytest.mark.parametrize(
+    "knots, seat_off, label, strategy",
+    [
+        ([(0, -0.34, 0.68), (1.0, -0.2, 0.72), (1.5, 0.0, 1.03), (3.0, 0.0, 1.03)], 1.0, "stood_up", "momentum"),
+        ([(0, -0.34, 0.68), (1.2, -0.05, 0.72), (1.8, 0.0, 1.03), (3.0, 0.0, 1.03)], 1.2, "stood_up", "stabilisation"),
+        ([(0, -0.34, 0.68), (1.0, -0.05, 0.72), (1.5, 0.1, 0.9), (2.0, 0.4, 0.8)], 1.0, "fell_forward", "none"),
+        ([(0, -0.34, 0.68), (1.0, -0.05, 0.72), (1.5, 0.0, 0.9), (2.0, -0.4, 0.6)], 1.0, "fell_backward", "none"),
+        ([(0, -0.34, 0.68), (1.0, -0.05, 0.72), (2.0, 0.0, 0.95), (3.0, 0.0, 0.95)], 1.0, "unable_to_lift", "none"),
+    ],
+)
+def test_classify_constructed_trajectories(model, knots, seat_off, label, strategy):
+    crit = {
+        "outcome.support_x_min_m": -0.10, "outcome.support_x_max_m": 0.20, "outcome.height_threshold_m": 1.0,
+        "outcome.strategy_threshold_x_m": -0.10, "outcome.lift_off": "seat_off", "chair.height_m": 0.555,
+    }
+    o = synstand._core.classify(model.replace(crit).core, *_path(knots, seat_off))
+    assert (o["label"], o["strategy"]) == (label, strategy)
+    assert o["metrics"]["seat_off_time_s"] == pytest.approx(seat_off, abs=1e-9)
+
+
+def test_classify_matches_simulate(model, default_run):
+    tr = default_run.trajectory
+    hip_y = np.ascontiguousarray(model.joint_positions(tr.q)[:, 2, 1])
+    o = synstand._core.classify(model.core, tr.t, tr.com, hip_y, np.ascontiguousarray(tr.force_chair[:, 1]))
+    out = default_run.outcome
+    assert (o["label"], o["strategy"], o["stays_up"], o["fall_direction"]) == (out.label, out.strategy, out.stays_up, out.fall_direction)
+    for k in ("seat_off_time_s", "com_x_at_seat_off_m", "time_com_reaches_eta_s", "max_com_height_m", "success_time_s", "fall_time_s"):
+        a, b = o["metrics"][k], out.metrics[k]
+        assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, abs=1e-12), k
