@@ -65,32 +65,45 @@ def _hals(x: np.ndarray, n: int, rng: np.random.Generator, max_iter: int, tol: f
           w0: np.ndarray | None = None, fix_w: bool = False, c0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Batched HALS NMF (Cichocki & Phan 2009): x (B, m, S) ≈ W (B, m, n) C (B, n, S).
 
-    Stops when no batch member's squared error fell by more than tol·‖x‖² over 10 iterations.
-    With `fix_w`, only C is updated (projection of x on the given W)."""
+    Every 10 iterations, a batch member whose squared error fell by no more than tol·‖x‖² over
+    those 10 iterations is converged and leaves the batch (its factors are final); the rest go on
+    until `max_iter`. With `fix_w`, only C is updated (projection of x on the given W)."""
     bn, m, s = x.shape
     scale = np.sqrt(np.maximum(x.mean(axis=(1, 2)), 1e-300) / n)[:, None, None]
-    w = rng.random((bn, m, n)) * scale if w0 is None else np.array(w0, dtype=float)
-    c = rng.random((bn, n, s)) * scale if c0 is None else np.array(c0, dtype=float)
-    nx = np.einsum("bij,bij->b", x, x)
+    w_all = rng.random((bn, m, n)) * scale if w0 is None else np.array(w0, dtype=float)
+    c_all = rng.random((bn, n, s)) * scale if c0 is None else np.array(c0, dtype=float)
+    nx_all = np.einsum("bij,bij->b", x, x)
+    active = np.arange(bn)
+    xa, w, c, nx = x, w_all.copy(), c_all.copy(), nx_all
     prev = None
     for it in range(max_iter):
         if not fix_w:
-            a = x @ c.transpose(0, 2, 1)
+            a = xa @ c.transpose(0, 2, 1)
             bm = c @ c.transpose(0, 2, 1)
             for j in range(n):
                 upd = w[:, :, j] + (a[:, :, j] - (w @ bm[:, :, j:j + 1])[:, :, 0]) / np.maximum(bm[:, j, j], 1e-300)[:, None]
                 w[:, :, j] = np.maximum(upd, 1e-12)
-        p = w.transpose(0, 2, 1) @ x
+        p = w.transpose(0, 2, 1) @ xa
         q = w.transpose(0, 2, 1) @ w
         for j in range(n):
             upd = c[:, j, :] + (p[:, j, :] - (q[:, j:j + 1, :] @ c)[:, 0]) / np.maximum(q[:, j, j], 1e-300)[:, None]
             c[:, j, :] = np.maximum(upd, 0.0)
         if it % 10 == 9:
             err = nx - 2.0 * np.einsum("bjs,bjs->b", p, c) + np.einsum("bjk,bjk->b", q, c @ c.transpose(0, 2, 1))
-            if prev is not None and np.all(prev - err <= tol * nx):
-                break
+            if prev is not None:
+                done = prev - err <= tol * nx
+                if done.any():
+                    w_all[active[done]] = w[done]
+                    c_all[active[done]] = c[done]
+                    keep = ~done
+                    active, xa, w, c, nx, err = active[keep], xa[keep], w[keep], c[keep], nx[keep], err[keep]
+                    if len(active) == 0:
+                        break
             prev = err
-    return w, c
+    if len(active):
+        w_all[active] = w
+        c_all[active] = c
+    return w_all, c_all
 
 
 def _sk_once(x: np.ndarray, n: int, seed: int, max_iter: int, tol: float) -> tuple[np.ndarray, np.ndarray]:
