@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
+import numpy as np
 
 SYNTHETIC_WARNING = ("These trials are synthetic (the reference subject, built from known synergies): the result shows that the "
                      "pipeline recovers what was put in, not the paper's physiology.")
@@ -91,6 +92,32 @@ def synergies_cmd(out: Path, n_trials: int, seed: int, restarts: int, keep: Path
         _summary(ex, path)
 
 
+def _recovery(con, ex, truth: Path) -> None:
+    """Recovery of the generator's ground truth (synthetic trials only)."""
+    from rich.table import Table
+
+    from synstand import synergy
+    from synstand._core import MUSCLE_NAMES
+
+    d = synergy.read_synergy_toml(truth)
+    gt = d["W"]
+    gen_sources = d["provenance"].get("model_sources", {})
+    if gen_sources and gen_sources != ex.model_info.get("sources", {}):
+        con.print("[yellow]note: the trials were generated with a different model version (data hashes differ) than the one used "
+                  "for this extraction[/yellow]", soft_wrap=True)
+    rows = ex.prepared.measured if ex.source == "emg" else np.ones(12, bool)
+    idx, cos = synergy.match(gt[rows], ex.W12[rows])
+    t = Table(title=f"recovery of the ground truth ({truth.name}; cosine similarity of W{'' if ex.source == 'activations' else ' on the recorded muscles'})")
+    for c in ("true synergy", "dominant muscles", "matched", "cosine"):
+        t.add_column(c)
+    for j in range(gt.shape[1]):
+        order = np.argsort(-gt[:, j])
+        dom = ", ".join(f"{MUSCLE_NAMES[i]} {gt[i, j]:.2f}" for i in order[:4] if gt[i, j] >= 0.25 * gt[:, j].max())
+        t.add_row(f"T{j + 1}", dom, "—" if idx[j] < 0 else f"S{idx[j] + 1}", "—" if idx[j] < 0 else f"{cos[j]:.3f}")
+    con.print(t)
+    con.print(f"true N = {gt.shape[1]}, chosen N = {ex.analysis.n}")
+
+
 def _summary(ex, out: Path) -> None:
     import numpy as np
     from rich.console import Console
@@ -145,6 +172,9 @@ def _summary(ex, out: Path) -> None:
     con.print(f"seat-off: plate vs hip marker differ by {np.nanmean(np.abs(p.seat_off_marker_s - p.seat_off_s)) * 1e3:.1f} ms on average; "
               f"EMG normalised to {p.normalisation}; pooled R² of the shared W: {a.pooled_r2:.4f}")
     con.print(f"wrote {out} (times mapped to simulation time: seat-off ↦ {ex.t_seat_off_model_s:.3f} s, the model reference's)")
+    truth = Path(ex.paths[0]).parent / "ground_truth_synergies.toml"
+    if ex.synthetic and truth.is_file():
+        _recovery(con, ex, truth)
     if ex.synthetic:
         con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]", soft_wrap=True)
 
