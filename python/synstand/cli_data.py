@@ -172,6 +172,10 @@ def _summary(ex, out: Path) -> None:
     con.print(f"seat-off: plate vs hip marker differ by {np.nanmean(np.abs(p.seat_off_marker_s - p.seat_off_s)) * 1e3:.1f} ms on average; "
               f"EMG normalised to {p.normalisation}; pooled R² of the shared W: {a.pooled_r2:.4f}")
     con.print(f"wrote {out} (times mapped to simulation time: seat-off ↦ {ex.t_seat_off_model_s:.3f} s, the model reference's)")
+    a0, a1 = ex.reference_movement_s
+    con.print(f"the model's reference motion moves from {a0:+.2f} to {a1:+.2f} s around its seat-off; analysis window "
+              f"{ex.window_s[0]:+.2f} … {ex.window_s[1]:+.2f} s" + (" [yellow](the window cuts the movement: widen it with --window)[/yellow]"
+                                                                    if ex.window_cuts_movement else " (covers it)"), soft_wrap=True)
     truth = Path(ex.paths[0]).parent / "ground_truth_synergies.toml"
     if ex.synthetic and truth.is_file():
         _recovery(con, ex, truth)

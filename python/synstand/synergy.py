@@ -553,9 +553,18 @@ class TrialsExtraction:
     paths: list[str]
     window_s: tuple[float, float]
     model_info: dict[str, Any] = field(default_factory=dict)
+    reference_movement_s: tuple[float, float] = (float("nan"), float("nan"))  # reference motion's movement span, relative to its seat-off
+
+    @property
+    def window_cuts_movement(self) -> bool:
+        a, b = self.reference_movement_s
+        return bool(a < self.window_s[0] or b > self.window_s[1])
 
     def patterns_sim(self, kind: str = "trapezoid") -> list[dict]:
-        """Temporal patterns in simulation time (seat-off ↦ the reference motion's seat-off)."""
+        """Temporal patterns in simulation time (seat-off ↦ the reference motion's seat-off).
+
+        Trapezoids may extend beyond the analysis window (a fitted offset after its end); sampled
+        patterns are the mean C over the window and are zero outside it."""
         off = self.t_seat_off_model_s
         if kind == "trapezoid":
             return [{k: (v + off if k.endswith("_s") else v) for k, v in tr.items()} for tr in self.analysis.trapezoids]
@@ -615,7 +624,12 @@ def from_trials(
         w12[prep.measured] = ana.W
     synthetic = any(tr.meta.get("SYNTHETIC", "").lower() == "true" for tr in trials)
     info = {"name": model.name, "sources": {f: h for f, h in model.sources}}
-    return TrialsExtraction(prep, ana, source, w12, inverse.reference_seat_off(model), synthetic, [str(p) for p in paths], tuple(window_s), info)
+    t_so = inverse.reference_seat_off(model)
+    ref = model.reference()
+    speed = np.abs(np.asarray(ref["qd"])).max(axis=1)
+    moving = np.flatnonzero(speed > 0.02 * speed.max())
+    span = (float(ref["t"][moving[0]] - t_so), float(ref["t"][moving[-1]] - t_so)) if len(moving) else (float("nan"), float("nan"))
+    return TrialsExtraction(prep, ana, source, w12, t_so, synthetic, [str(p) for p in paths], tuple(window_s), info, span)
 
 
 def write_extraction(path: str | Path, ex: TrialsExtraction, kind: str = "trapezoid", extra_provenance: Mapping[str, Any] | None = None) -> Path:
@@ -634,7 +648,8 @@ def write_extraction(path: str | Path, ex: TrialsExtraction, kind: str = "trapez
     prov["inputs"] = {Path(f).name: hashlib.sha256(Path(f).read_bytes()).hexdigest() for f in ex.paths}
     prov["settings"] = dict(a.settings, source=ex.source, window_s=list(ex.window_s), pattern_kind=kind,
                             emg_normalisation=p.normalisation, closed_loop_torque_subtracted=bool(np.any(p.extra_torque != 0)),
-                            seat_off_mapped_to_s=ex.t_seat_off_model_s)
+                            seat_off_mapped_to_s=ex.t_seat_off_model_s,
+                            reference_movement_from_seat_off_s=[round(x, 4) for x in ex.reference_movement_s])
     prov["result"] = {"n": a.n, "n_vaf90": a.n_vaf90, "mean_r2_by_n": {str(k): round(float(v), 6) for k, v in a.choice.mean_r2.items()},
                       "pooled_r2": round(float(a.pooled_r2), 6), "infeasible_frames": p.solution.n_infeasible,
                       "frames": int(len(p.solution.feasible))}
