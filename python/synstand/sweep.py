@@ -512,15 +512,17 @@ def _traj_frame(tr: Mapping[str, Any]) -> pl.DataFrame:
     return pl.DataFrame(cols)
 
 
-def _run_chunk(engine: _core.SweepEngine, plan: Mapping[str, Any], out: Path, chunk: int, chunk_size: int) -> pl.DataFrame:
-    """Run one chunk and write its files (trajectories first, then the part that marks it done)."""
+def _run_chunk(engine: _core.SweepEngine, plan: Mapping[str, Any], out: Path, chunk: int, chunk_size: int,
+               live: Callable[[int], Any] | None = None) -> pl.DataFrame:
+    """Run one chunk and write its files (trajectories first, then the part that marks it done).
+    `live(points done in this chunk)` is called while the chunk runs."""
     start = chunk * chunk_size
     end = min(start + chunk_size, engine.n_points)
     sel = _traj_selected(plan, start, end)
     if len(sel):
         tf = _traj_frame(engine.trajectories(sel, int(plan["traj_stride"])))
         _atomic_write(traj_path(out, chunk), lambda p: tf.write_parquet(p))
-    df = _frame(engine.run(start, end), engine.axis_paths, chunk)
+    df = _frame(engine.run(start, end, live), engine.axis_paths, chunk)
     _atomic_write(part_path(out, chunk), lambda p: df.write_parquet(p))
     return df
 
@@ -726,7 +728,8 @@ def run(
     progress: Callable[[int, int], None] | None = None,
     max_chunks: int | None = None,
 ) -> RunReport:
-    """Run (or resume) a sweep into DIR. `progress(points_done_now, points_total)` after each chunk.
+    """Run (or resume) a sweep into DIR. `progress(points_done, points_total)`: after each chunk
+    (and, locally, every 50 ms while a chunk runs; those counts include points not yet stored).
 
     `dask`: None (local rayon pool), "local:N" (a LocalCluster of N one-thread worker
     processes) or a scheduler address. `max_chunks`: stop after that many chunks (testing).
@@ -759,7 +762,8 @@ def run(
             engine = _engine_from_plan(plan, threads)
             engine.check()
             for c in todo:
-                df = _run_chunk(engine, plan, out, c, cs)
+                live = (lambda k, base=done_points + points_run: progress(base + k, n)) if progress else None
+                df = _run_chunk(engine, plan, out, c, cs, live)
                 for k, v in _counts(df).items():
                     if k != "_points":
                         counts[k] += v

@@ -19,6 +19,7 @@ use crate::outcome::{Label, Outcome, Strategy};
 use crate::sim::simulate;
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Boolean switches addressable as 0/1 (mirrors `Model::set_param`'s switch list).
 pub const SWITCH_PATHS: [&str; 4] = ["chair.enabled", "postural.enabled", "postural.anti_windup", "outcome.early_stop"];
@@ -353,7 +354,34 @@ impl Plan {
     /// Simulate the given points on `pool`; results in the order of `points`.
     /// On an error, the error of the first failing point (in `points` order) is returned.
     pub fn run(&self, points: &[u64], pool: &rayon::ThreadPool) -> Result<Vec<PointResult>> {
-        pool.install(|| points.par_iter().with_max_len(1).map(|&i| self.run_point(i)).collect())
+        let never = AtomicBool::new(false);
+        Ok(self.run_cancellable(points, pool, &never, &AtomicU64::new(0))?.expect("never cancelled"))
+    }
+
+    /// [`Plan::run`] that stops early once `cancel` is set (checked before each point):
+    /// `Ok(None)` then, the points in flight finishing first. Points are handed out one at a
+    /// time, so threads never wait on each other until the last point of the call. `done`
+    /// counts the finished points (for a live progress display).
+    pub fn run_cancellable(&self, points: &[u64], pool: &rayon::ThreadPool, cancel: &AtomicBool, done: &AtomicU64) -> Result<Option<Vec<PointResult>>> {
+        let r: Result<Vec<Option<PointResult>>> = pool.install(|| {
+            points
+                .par_iter()
+                .with_max_len(1)
+                .map(|&i| {
+                    if cancel.load(Ordering::Relaxed) {
+                        return Ok(None);
+                    }
+                    let r = self.run_point(i).map(Some);
+                    done.fetch_add(1, Ordering::Relaxed);
+                    r
+                })
+                .collect()
+        });
+        let r = r?;
+        if cancel.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        Ok(Some(r.into_iter().map(|x| x.expect("not cancelled: every point ran")).collect()))
     }
 
     /// Check that every point's model is valid (cross-field constraints), in parallel.
@@ -478,6 +506,13 @@ mod tests {
         let bits = |r: &Vec<PointResult>| r.iter().map(|x| (x.point, x.run_id, x.outcome.label, x.outcome.metrics.map(f64::to_bits))).collect::<Vec<_>>();
         assert_eq!(bits(&a), bits(&b));
         assert_eq!(bits(&a), bits(&c));
+    }
+
+    #[test]
+    fn a_cancelled_run_returns_none() {
+        let p = grid();
+        let cancel = AtomicBool::new(true);
+        assert!(p.run_cancellable(&[0, 1, 2], &pool(2), &cancel, &AtomicU64::new(0)).unwrap().is_none());
     }
 
     #[test]

@@ -1,12 +1,15 @@
 //! Sweep bindings: `SweepEngine` wraps a core [`Plan`] and a local rayon pool of the
-//! requested size. Points run with the GIL released, in sub-batches with a Ctrl-C check
-//! between them; results come back as numpy columns in point order.
+//! requested size. Points run with the GIL released while the calling thread checks for
+//! Ctrl-C every 50 ms; results come back as numpy columns in point order.
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use synstand_core::outcome::{Label, METRIC_NAMES};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
 use synstand_core::sweep::{self, Block, Plan, PointResult};
 
 use crate::{err, PyModel};
@@ -23,15 +26,39 @@ fn value_err(msg: String) -> PyErr {
 }
 
 impl PySweepEngine {
-    fn run_points<'py>(&self, py: Python<'py>, points: Vec<u64>) -> PyResult<Bound<'py, PyDict>> {
-        // Sub-batches: a Ctrl-C check between them (a few points per thread each).
-        let batch = (self.threads * 4).max(8);
-        let mut results: Vec<PointResult> = Vec::with_capacity(points.len());
-        for part in points.chunks(batch) {
-            let r = py.detach(|| self.plan.run(part, &self.pool)).map_err(err)?;
-            results.extend(r);
-            py.check_signals()?;
-        }
+    fn run_points<'py>(&self, py: Python<'py>, points: Vec<u64>, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+        // The points run on the pool from a helper thread; this (Python) thread waits with the
+        // GIL released and checks for Ctrl-C every 50 ms. On a signal the run is cancelled:
+        // the points in flight finish, nothing is returned, the KeyboardInterrupt propagates.
+        let cancel = AtomicBool::new(false);
+        let done = AtomicU64::new(0);
+        let (tx, rx) = mpsc::channel();
+        let results: Vec<PointResult> = std::thread::scope(|s| -> PyResult<Vec<PointResult>> {
+            let (plan, pool, cancel, points, done) = (&self.plan, &self.pool, &cancel, &points, &done);
+            s.spawn(move || {
+                let _ = tx.send(plan.run_cancellable(points, pool, cancel, done));
+            });
+            let mut rx = rx;
+            loop {
+                let (got, back) = py.detach(move || (rx.recv_timeout(Duration::from_millis(50)), rx));
+                rx = back;
+                match got {
+                    Ok(r) => return r.map_err(err)?.ok_or_else(|| value_err("sweep run cancelled".into())),
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        let mut r = py.check_signals();
+                        if let (Ok(()), Some(f)) = (&r, &progress) {
+                            r = f.call1((done.load(Ordering::Relaxed),)).map(|_| ());
+                        }
+                        if let Err(e) = r {
+                            cancel.store(true, Ordering::Relaxed);
+                            let _ = py.detach(move || rx.recv());
+                            return Err(e);
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => return Err(value_err("sweep worker thread ended without a result".into())),
+                }
+            }
+        })?;
         let n = results.len();
         let k = self.plan.n_axes();
         let mut values = Vec::with_capacity(n * k);
@@ -104,11 +131,13 @@ impl PySweepEngine {
     }
 
     /// Run points start..end (one chunk). Returns numpy columns in point order.
-    fn run<'py>(&self, py: Python<'py>, start: u64, end: u64) -> PyResult<Bound<'py, PyDict>> {
+    /// `progress(n_done)` is called every 50 ms while the chunk runs (points of this call).
+    #[pyo3(signature = (start, end, progress=None))]
+    fn run<'py>(&self, py: Python<'py>, start: u64, end: u64, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
         if start > end || end > self.plan.n_points() {
             return Err(value_err(format!("points {start}..{end}: allowed within 0..{}", self.plan.n_points())));
         }
-        self.run_points(py, (start..end).collect())
+        self.run_points(py, (start..end).collect(), progress)
     }
 
     /// Run the given point indices (e.g. a timing probe), results in the given order.
@@ -117,7 +146,7 @@ impl PySweepEngine {
         if let Some(i) = idx.iter().find(|i| **i >= self.plan.n_points()) {
             return Err(value_err(format!("point {i} out of range: the sweep has {} points", self.plan.n_points())));
         }
-        self.run_points(py, idx)
+        self.run_points(py, idx, None)
     }
 
     /// Validate every point's model (cross-field constraints), in parallel.
