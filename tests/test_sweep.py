@@ -262,3 +262,11 @@ def test_bundled_specs_parse() -> None:
     assert fig8.blocks[0][1][:, 0].tolist() == [-0.10, -0.05, 0.0, 0.05, 0.10]
     el = sweep.load_spec(root / "elderly.toml")
     assert set(el.axis_paths) == {"muscle_law.strength_scale", "synergy.3.onset_shift_s", "chair.height_m", "postural.delay_s"}
+
+
+def test_linspace_axes_hold_the_decimals_written() -> None:
+    s = sweep.parse_spec('[sweep]\nname = "l"\n[axes]\n"synergy.3.onset_shift_s" = { start = -0.175, stop = 0.175, num = 15 }\n'
+                         '"synergy.2.amplitude_scale" = { start = 0.9, stop = 0.9, num = 1 }\n')
+    d3 = s.blocks[0][1][:, 0].tolist()
+    assert d3[7] == 0.0 and d3[3] == -0.1 and d3[5] == -0.05 and d3[-1] == 0.175
+    assert s.blocks[1][1][:, 0].tolist() == [0.9]

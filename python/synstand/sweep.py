@@ -344,7 +344,8 @@ def _linspace(a: float, b: float, num: int) -> np.ndarray:
     scale = max(abs(a), abs(b))
     if scale > 0:
         v = np.round(v, max(0, 12 - int(np.floor(np.log10(scale)))))
-    v[0], v[-1] = a, b
+    if num > 1:
+        v[0], v[-1] = a, b
     return v + 0.0  # no -0.0
 
 
