@@ -3,7 +3,8 @@
     python benchmarks/bench_simulate.py                  # table + ratio
     python benchmarks/bench_simulate.py --json out.json  # also write the numbers
 
-What is timed (median wall time per run, ms; never asserted: this is not a test):
+What is timed (median wall and CPU time per run, ms, the cases interleaved round-robin;
+never asserted: this is not a test):
 - synstand: `synstand.simulate(model, duration_s=3.0, record=...)` on the default model (the
   whole closed loop: 12 muscles, synergies, delayed PID, impedance, chair, outcome), with and
   without recording the trajectory; and the same call on the passive chain alone (muscles,
@@ -78,16 +79,31 @@ def mjcf(model: synstand.Model) -> str:
 </mujoco>"""
 
 
-def median_ms(fn, repeats: int, warmup: int = 3) -> tuple[float, float, float]:
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-    q1, q3 = np.percentile(times, [25, 75])
-    return statistics.median(times), float(q1), float(q3)
+def interleaved_ms(cases, repeats: int, warmup: int = 3) -> list[dict]:
+    """Median wall and CPU time (ms) per case. The cases run round-robin, one call each per
+    round in a rotating order, so that a change of machine load hits them all alike. Both
+    engines run single-threaded in the calling thread, so the thread's CPU time is what a run
+    costs even when other processes share the machine (the wall time then includes waiting)."""
+    for _, fn in cases:
+        for _ in range(warmup):
+            fn()
+    wall = [[] for _ in cases]
+    cpu = [[] for _ in cases]
+    for r in range(repeats):
+        for j in range(len(cases)):
+            k = (j + r) % len(cases)
+            fn = cases[k][1]
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            fn()
+            wall[k].append((time.perf_counter() - t0) * 1e3)
+            cpu[k].append((time.thread_time() - c0) * 1e3)
+    out = []
+    for (name, _), w, c in zip(cases, wall, cpu):
+        q1, q3 = np.percentile(w, [25, 75])
+        out.append({"case": name, "median_ms": statistics.median(w), "q1_ms": float(q1), "q3_ms": float(q3),
+                    "cpu_median_ms": statistics.median(c), "min_ms": min(w)})
+    return out
 
 
 def check_same_skeleton(model: synstand.Model, mj, m, d) -> float:
@@ -133,30 +149,32 @@ def main() -> int:
         ("synstand simulate, passive skeleton, record=False", lambda: synstand.simulate(p_model, duration_s=DURATION_S, record=False)),
         ("MuJoCo mj_step(nstep=3000), skeleton, RK4 1 ms", run_mujoco),
     ]
-    results = []
-    for name, fn in cases:
-        med, q1, q3 = median_ms(fn, args.repeats)
-        results.append({"case": name, "median_ms": med, "q1_ms": q1, "q3_ms": q3})
+    results = interleaved_ms(cases, args.repeats)
 
     mj_ms = results[-1]["median_ms"]
-    print(f"3 s simulation at 1 ms (3000 RK4 steps), {args.repeats} runs each, median wall time")
+    mj_cpu = results[-1]["cpu_median_ms"]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"3 s simulation at 1 ms (3000 RK4 steps), {args.repeats} runs each, median wall and CPU time")
     print(f"synstand {synstand.__version__} (engine {synstand.ENGINE_VERSION}), mujoco {mujoco.__version__}, "
           f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} CPUs")
     print(f"default model outcome: {outcome.label} / {outcome.strategy}")
     print(f"same-skeleton check: max |Δθ| synstand vs MuJoCo over a 0.5 s passive release = {max_dq:.2e} rad")
+    print(f"1-min load average during the run: {load:.2f} on {os.cpu_count()} CPUs (wall times include waiting if it exceeds 1)")
     print()
     w = max(len(r["case"]) for r in results)
-    print(f"{'case':<{w}}  {'median ms':>10}  {'IQR ms':>15}  {'x real time':>11}  {'vs MuJoCo':>9}")
+    print(f"{'case':<{w}}  {'wall ms':>8}  {'wall IQR ms':>15}  {'min ms':>7}  {'CPU ms':>7}  {'x real time':>11}  {'vs MuJoCo':>9}")
     for r in results:
         rt = DURATION_S * 1e3 / r["median_ms"]
         ratio = mj_ms / r["median_ms"]
-        print(f"{r['case']:<{w}}  {r['median_ms']:>10.3f}  {r['q1_ms']:>7.3f}–{r['q3_ms']:<7.3f}  {rt:>11.0f}  {ratio:>8.2f}x")
         r["x_real_time"] = rt
         r["speed_ratio_vs_mujoco"] = ratio
-    full = results[1]["median_ms"]
+        r["cpu_speed_ratio_vs_mujoco"] = mj_cpu / r["cpu_median_ms"]
+        print(f"{r['case']:<{w}}  {r['median_ms']:>8.3f}  {r['q1_ms']:>7.3f}–{r['q3_ms']:<7.3f}  {r['min_ms']:>7.3f}  {r['cpu_median_ms']:>7.3f}  {rt:>11.0f}  {ratio:>8.2f}x")
+    full, full_cpu = results[1]["median_ms"], results[1]["cpu_median_ms"]
     print()
-    print(f"speed ratio (MuJoCo skeleton-only / synstand full model, no recording): {mj_ms / full:.2f}x "
-          f"(goal ≥ 10x; goal 3 s in ≤ 3 ms: {full:.2f} ms)")
+    print(f"speed ratio, MuJoCo skeleton-only / synstand full model (no recording): {mj_ms / full:.2f}x wall, "
+          f"{mj_cpu / full_cpu:.2f}x CPU (goal ≥ 10x)")
+    print(f"synstand full 3 s run: {full:.2f} ms wall, {full_cpu:.2f} ms CPU (goal ≤ 3 ms)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(
@@ -169,7 +187,9 @@ def main() -> int:
                     "cpu_count": os.cpu_count(),
                     "same_skeleton_max_dq_rad": max_dq,
                     "results": results,
+                    "load_average_1min": load,
                     "ratio_mujoco_over_synstand_full": mj_ms / full,
+                    "cpu_ratio_mujoco_over_synstand_full": mj_cpu / full_cpu,
                 },
                 f,
                 indent=2,
