@@ -86,8 +86,11 @@ def main() -> None:
         # Single simulate() calls from Python (the baseline a hand-written loop would get).
         m0 = model.replace({"synergy.3.onset_shift_s": 0.0})
         k = 30
-        t_single = best_of(lambda: [synstand.simulate(m0, duration_s=3.0, record=False) for _ in range(k)], a.repeat) / k
-        print(f"\nsingle synstand.simulate (3 s, no record): {t_single * 1e3:.2f} ms → {1 / t_single:.0f} sims/s on one core")
+        cpu1: list = []
+        t_single = best_of(lambda: [synstand.simulate(m0, duration_s=3.0, record=False) for _ in range(k)], a.repeat, cpu1) / k
+        c_single = cpu1[0] / k
+        print(f"\nsingle synstand.simulate (3 s, no record): {t_single * 1e3:.2f} ms wall, {c_single * 1e3:.2f} ms CPU "
+              f"→ {1 / t_single:.0f} sims/s on one core ({1 / c_single:.0f} uncontended)")
 
         rates = {}
         for threads in (1, 2):
@@ -126,8 +129,9 @@ def main() -> None:
                 f"  wall-clock difference sweep.run − engine: {t_sw - t_eng:+.3f} s (noisy under load)\n"
                 f"  Python per-point overhead (frame + parquet part, chunks of {chunk}): {t_store / n * 1e6:.1f} µs per point = "
                 f"{t_store / (t_store + sim_wall):.2%} of the run time at {threads} thread(s) (goal < {GOAL_OVERHEAD:.0%})\n"
-                f"  Rust per-point set-up (copy + set + validate, from check()): {t_chk / n * 1e6 * threads:.1f} µs per point "
-                f"({t_chk / t_eng:.2%} of the engine time)"
+                f"  Rust per-point set-up (model copy + parameter set, from check()): {t_chk / n * 1e6 * threads:.1f} µs per point "
+                f"({t_chk / t_eng:.2%} of the engine time)\n"
+                f"  engine CPU per point − single simulate CPU: {(cpu[0] / n - c_single) * 1e6:+.0f} µs (run id, engine set-up, collection; noisy)"
             )
         r1, r2 = rates[1][0], rates[2][0]
         print(
