@@ -70,3 +70,11 @@ def test_full_chain_through_eq15_recovers_torque_consistent_synergies(tmp_path, 
     assert ex.analysis.n == 4, {k: round(float(v.mean()), 4) for k, v in ex.analysis.r2.items()}
     _, cos = synergy.match(w, ex.W12)
     assert cos.min() >= 0.9, cos
+
+
+def test_shape_report_covers_model_md_ranges(model):
+    rep = subject.shape_report(model)
+    assert set(rep) == set(subject.SHAPE_RANGES)
+    assert all(np.isfinite(v) for v in rep.values())
+    # the final posture's CoM is the model's CoM of the last reference sample
+    assert rep["final_com_x_m"] == pytest.approx(float(model.com(model.reference()["q"][-1])[0]))

@@ -55,6 +55,15 @@ def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, sy
     so = [x for x in s["seat_off_s"]]
     con.print(f"wrote {n_trials} trials to {out}/ (trial_01.c3d …), mapping.toml, ground_truth.npz, ground_truth_synergies.toml")
     con.print(f"seat-off {min(so):.3f} … {max(so):.3f} s (trial time); ground truth: {s['W'].shape[1]} synergies of model '{model.name}'")
+    from rich.table import Table
+
+    t = Table(title="the model's reference motion (all trials are built on it) vs MODEL.md's literature ranges")
+    for c in ("quantity", "value", "range", ""):
+        t.add_column(c)
+    for k, v in subject.shape_report(model).items():
+        lo, hi = subject.SHAPE_RANGES[k]
+        t.add_row(k, f"{v:.3g}", f"{lo:g} … {hi:g}", "ok" if lo <= v <= hi else "[yellow]outside[/yellow]")
+    con.print(t)
     con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]", soft_wrap=True)
 
 

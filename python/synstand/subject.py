@@ -123,6 +123,51 @@ def constructed_synergies(n: int, t_seat_off_s: float) -> tuple[np.ndarray, list
     return w, pats
 
 
+def shape_report(model: Model) -> dict[str, float]:
+    """The reference motion's shape against MODEL.md's literature ranges (read at run time).
+
+    Moments per leg are half the model's lumped ankle/knee/hip torques (needed, with the chair),
+    divided by the body mass (the segments' plus the fixed feet)."""
+    from synstand import inverse
+
+    r = model.reference()
+    t, q, qd = np.asarray(r["t"]), np.asarray(r["q"]), np.asarray(r["qd"])
+    qdd = np.gradient(qd, t, axis=0)
+    idd = model.inverse_dynamics(q, qd, qdd)
+    mass = sum(sg.mass_kg for sg in model.segments) + (model.get("body.feet_mass_kg") if _has(model, "body.feet_mass_kg") else 0.0)
+    bw = mass * model.gravity_mps2
+    t0, t1 = _movement_span(t, qd)
+    so = inverse.reference_seat_off(model)
+    com = model.com(q)
+    vy = np.gradient(com[:, 1], t)
+    per_leg = np.abs(idd.torque[:, :3]).max(axis=0) / 2.0 / mass
+    return {
+        "movement_s": t1 - t0, "seat_off_pct_of_movement": 100 * (so - t0) / (t1 - t0),
+        "start_knee_deg": float(np.degrees(q[0, 1])), "start_hip_deg": float(np.degrees(q[0, 2])),
+        "peak_hip_flexion_deg": float(np.degrees(q[:, 2].max())), "peak_dorsiflexion_deg": float(np.degrees(q[:, 0].max())),
+        "final_com_x_m": float(com[-1, 0]), "peak_moment_ankle_nm_per_kg_leg": float(per_leg[0]),
+        "peak_moment_knee_nm_per_kg_leg": float(per_leg[1]), "peak_moment_hip_nm_per_kg_leg": float(per_leg[2]),
+        "peak_foot_reaction_bw": float(idd.force_floor[:, 1].max() / bw), "peak_vertical_com_speed_mps": float(vy.max()),
+    }
+
+
+#: MODEL.md "The reference subject's motion": literature ranges for `shape_report`'s numbers.
+SHAPE_RANGES = {
+    "movement_s": (1.7, 2.3), "seat_off_pct_of_movement": (35.0, 45.0), "start_knee_deg": (90.0, 100.0), "start_hip_deg": (85.0, 95.0),
+    "peak_hip_flexion_deg": (100.0, 115.0), "peak_dorsiflexion_deg": (15.0, 25.0), "final_com_x_m": (0.04, 0.06),
+    "peak_moment_ankle_nm_per_kg_leg": (0.2, 0.5), "peak_moment_knee_nm_per_kg_leg": (0.8, 1.2), "peak_moment_hip_nm_per_kg_leg": (0.8, 1.1),
+    "peak_foot_reaction_bw": (1.1, 1.3), "peak_vertical_com_speed_mps": (0.5, 0.8),
+}
+
+
+def _has(model: Model, key: str) -> bool:
+    try:
+        model.get(key)
+        return True
+    except Exception:
+        return False
+
+
 def _movement_span(t: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
     speed = np.abs(qd).max(axis=1)
     moving = np.flatnonzero(speed > 0.02 * speed.max())
@@ -274,5 +319,6 @@ def generate(
         "generator": "synstand.subject.generate", "seed": seed, "n_trials": n_trials, "torque_consistent": torque_consistent, "closed_loop": closed_loop,
         "model": model.name, "model_sources": {f: h for f, h in model.sources},
         "variability": {k: float(v) for k, v in var.__dict__.items()},
+        "reference_shape": {k: round(v, 4) for k, v in shape_report(model).items()},
     })
     return summary
