@@ -91,3 +91,13 @@ def test_bad_slices_are_refused() -> None:
         plots.make_slice(frame(), AXES, AXES[0], AXES[0])
     with pytest.raises(sweep.SynstandError, match="already the x"):
         plots.make_slice(frame(), AXES, AXES[0], AXES[1], fix={AXES[0]: 0.0})
+
+
+def test_one_dimensional_strip() -> None:
+    sl = plots.make_slice(frame(), AXES, AXES[0], None, nominal=NOMINAL)
+    assert sl.fixed == {AXES[1]: 0.0, AXES[2]: 0.555}
+    assert sl.cells["label"].to_list() == ["unable_to_lift", "stood_up", "stood_up", "stood_up", "stood_up"]
+    b = plots.boundaries(sl, "strategy")
+    assert b.columns == ["from", "to", f"{AXES[0]} before", f"{AXES[0]} after"]
+    assert b.rows() == [("none", "momentum", -0.1, -0.05), ("momentum", "stabilisation", -0.05, 0.0)]
+    assert len(plots.paper_points(AXES, AXES[0], None, sl, NOMINAL)) == 5

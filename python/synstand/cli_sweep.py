@@ -143,13 +143,13 @@ def _parse_fix(values: tuple[str, ...]) -> dict[str, float]:
 @click.command("map")
 @click.argument("dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--x", "x", required=True, help="Axis (dotted path) on the horizontal.")
-@click.option("--y", "y", required=True, help="Axis (dotted path) on the vertical.")
+@click.option("--y", "y", default=None, help="Axis (dotted path) on the vertical (omit for a 1-D strip along --x).")
 @click.option("--facet", default=None, help="Axis drawn as one row of panels per value.")
 @click.option("--fix", "fix", multiple=True, metavar="AXIS=VALUE", help="Fix another axis at (the nearest stored value to) VALUE.")
 @click.option("--aggregate", is_flag=True, help="Pool all other axes per cell (default: fix each at the value nearest nominal).")
 @click.option("--bins", type=click.IntRange(min=2), default=20, help="Bins per continuous (random-design) axis.")
 @click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG file (default DIR/map_<x>_<y>.png).")
-def map_cmd(dir: Path, x: str, y: str, facet: str | None, fix: tuple[str, ...], aggregate: bool, bins: int, out: Path | None) -> None:
+def map_cmd(dir: Path, x: str, y: str | None, facet: str | None, fix: tuple[str, ...], aggregate: bool, bins: int, out: Path | None) -> None:
     """Strategy map of a 2-D slice of the sweep in DIR, with summary tables."""
     import polars as pl
 
@@ -162,7 +162,7 @@ def map_cmd(dir: Path, x: str, y: str, facet: str | None, fix: tuple[str, ...], 
     if sl.cells.height == 0:
         raise SynstandError("the slice is empty (no stored points at the fixed values)")
     paper = plots.paper_points(info["axes"], x, y, sl, nominal)
-    out = out or dir / f"map_{x}_{y}{'_' + facet if facet else ''}.png"
+    out = out or dir / f"map_{x}{'_' + y if y else ''}{'_' + facet if facet else ''}.png"
     title = f"{info['name']}: {sl.n_points} points in the slice" + ("" if info["complete"] else f" (incomplete: {info['chunks_done']}/{info['n_chunks']} chunks)")
     plots.strategy_map(sl, out, title, paper)
     with pl.Config(tbl_rows=200, tbl_cols=20, tbl_width_chars=160, fmt_str_lengths=40):

@@ -37,7 +37,7 @@ class Slice:
     """Cells of a 2-D (or faceted) slice and how the other axes were handled."""
 
     x: str
-    y: str
+    y: str | None  # None: a 1-D strip along x
     facet: str | None
     cells: pl.DataFrame  # facet?, x, y, n, share_stood_up, share_stays_up, label, strategy, share_momentum
     fixed: dict[str, float] = field(default_factory=dict)
@@ -68,7 +68,7 @@ def make_slice(
     df: pl.DataFrame,
     axes: Sequence[str],
     x: str,
-    y: str,
+    y: str | None,
     facet: str | None = None,
     fix: Mapping[str, float] | None = None,
     aggregate: bool = False,
@@ -109,7 +109,12 @@ def make_slice(
         sub = sub.filter(pl.col(a) == v)
     binned = []
     keys = []
+    if y is None:
+        sub = sub.with_columns(pl.lit(0.0).alias("y"))
     for a, name in ((x, "x"), (y, "y")):
+        if a is None:
+            keys.append(name)
+            continue
         if _is_grid(sub, a):
             sub = sub.with_columns(pl.col(a).alias(name))
         else:
@@ -155,7 +160,7 @@ def _grid(cells: pl.DataFrame, column: str, codes: Mapping[str, int] | None) -> 
     return xs, ys, z
 
 
-def paper_points(axes: Sequence[str], x: str, y: str, sl: Slice, nominal: Mapping[str, float]) -> list[tuple[float, float, str]]:
+def paper_points(axes: Sequence[str], x: str, y: str | None, sl: Slice, nominal: Mapping[str, float]) -> list[tuple[float, float, str]]:
     """Where the paper's Fig. 8 points (δ3 ∈ {−100…100} ms, all else nominal) lie in the slice.
 
     A point is shown if its x/y position is inside the slice's range and every fixed axis is
@@ -175,7 +180,7 @@ def paper_points(axes: Sequence[str], x: str, y: str, sl: Slice, nominal: Mappin
                 ok = False
         if sl.facet is not None:
             ok = ok and value(sl.facet) is not None
-        px, py = value(x), value(y)
+        px, py = value(x), (0.0 if y is None else value(y))
         if not ok or px is None or py is None:
             continue
         cx, cy = sl.cells["x"], sl.cells["y"]
@@ -207,7 +212,8 @@ def strategy_map(
     if sl.facet is not None:
         facets = [float(v) for v in np.sort(sl.cells["facet"].unique().to_numpy())]
     pooled = bool(sl.aggregated or sl.binned)
-    fig, axs = plt.subplots(len(facets), 2, figsize=(11, 3.8 * len(facets) + 0.8), squeeze=False)
+    row_h = 3.8 if sl.y is not None else 2.0
+    fig, axs = plt.subplots(len(facets), 2, figsize=(11, row_h * len(facets) + 0.9), squeeze=False)
     labels = list(LABEL_COLOURS)
     strategies = list(STRATEGY_COLOURS)
     for r, fv in enumerate(facets):
@@ -233,7 +239,10 @@ def strategy_map(
         a1.legend(handles=[Patch(color=STRATEGY_COLOURS[k], label=k) for k in strategies if k in present], fontsize=7, loc="best")
         for a in (a0, a1):
             a.set_xlabel(sl.x)
-            a.set_ylabel(sl.y)
+            if sl.y is None:
+                a.set_yticks([])
+            else:
+                a.set_ylabel(sl.y)
             if fv is not None:
                 a.set_title(f"{a.get_title()}\n{sl.facet} = {fv:g}", fontsize=9)
             for px, py, lab in paper:
@@ -288,7 +297,11 @@ def boundaries(sl: Slice, column: str = "strategy") -> pl.DataFrame:
         .filter(pl.col("from").is_not_null() & (pl.col("from") != pl.col(column)))
         .select(*keys, pl.col("from"), pl.col(column).alias("to"), "x_before", pl.col("x").alias("x_after"))
     )
-    names = {"y": sl.y, "x_before": f"{sl.x} before", "x_after": f"{sl.x} after"}
+    names = {"x_before": f"{sl.x} before", "x_after": f"{sl.x} after"}
+    if sl.y is None:
+        out = out.drop("y")
+    else:
+        names["y"] = sl.y
     if sl.facet:
         names["facet"] = sl.facet
     return out.rename(names)
