@@ -61,3 +61,37 @@ def test_subject_synergies_regenerates_byte_identical_files(tmp_path):
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
     assert b'command = "synstand subject synergies --trials 2 --seed 1 --restarts 2"' in outs[0]
+
+
+def test_a_labs_own_labels_go_through_the_same_command(trials, tmp_path):
+    """The same trials relabelled as a lab would have them (other labels, forward = −Y, plate force
+    channels with the opposite sign, EMG channel subset order changed) give the same synergies."""
+    from synstand import io as sio
+    from synstand.synergy import read_synergy_toml
+
+    base = sio.load_mapping(trials / "mapping.toml")
+    lab = {
+        "markers": {"ankle": "R_ANK", "knee": "R_KNE", "hip": "R_GTR", "lumbar": "L5S1", "shoulder": "R_ACR", "head": "VERTEX"},
+        "axes": {"forward": "-y", "up": "+z"},
+        "emg": {m: f"Sensor {k + 1}: {m.lower()}" for k, m in enumerate(reversed(list(base["emg"])))},
+        "plates": {"seat": {"forward": {"label": "FP2.Fy", "scale": -1.0}, "up": {"label": "FP2.Fz", "scale": -1.0}},
+                   "feet": {"forward": {"label": "FP1.Fy", "scale": -1.0}, "up": {"label": "FP1.Fz", "scale": -1.0}}},
+        "rates": {"markers_hz": 200.0, "analog_hz": 1000.0},
+        "gaps": {"max_fill_s": 0.05},
+        "mvc": dict(base["mvc"]),
+    }
+    labdir = tmp_path / "lab"
+    labdir.mkdir()
+    sio.write_mapping(tmp_path / "lab_mapping.toml", lab)
+    files = sorted(trials.glob("trial_*.c3d"))
+    for f in files:
+        sio.write_trial(labdir / f.name, sio.read_trial(f, base), lab)
+    out_a, out_b = tmp_path / "a.toml", tmp_path / "b.toml"
+    args = ["--restarts", "2", "--n-max", "4", "--seed", "0"]
+    ra = CliRunner().invoke(main, ["extract", *map(str, files), "--out", str(out_a), *args])
+    rb = CliRunner().invoke(main, ["extract", *map(str, sorted(labdir.glob("*.c3d"))), "--out", str(out_b), "--mapping",
+                                   str(tmp_path / "lab_mapping.toml"), *args])
+    assert ra.exit_code == 0 and rb.exit_code == 0, rb.output
+    a, b = read_synergy_toml(out_a), read_synergy_toml(out_b)
+    assert a["W"].shape == b["W"].shape
+    assert abs(a["W"] - b["W"]).max() < 1e-6
