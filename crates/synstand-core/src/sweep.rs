@@ -533,6 +533,26 @@ mod tests {
     }
 
     #[test]
+    fn run_ids_change_with_the_rest_of_the_model() {
+        let one = |m: Model| Plan::new(m, vec![Block { paths: vec!["synergy.3.onset_shift_s".into()], values: vec![0.0] }], None).unwrap().run_id(0).unwrap();
+        let base = Model::default();
+        let id = one(base.clone());
+        let mut a = base.clone();
+        a.set_param("chair.stiffness_npm", 12_000.0).unwrap();
+        let mut b = base.clone();
+        b.set_choice("muscle_law.passive_law", "paper_scan").unwrap();
+        let mut c = base.clone();
+        c.reference.q_rad[3][1] += 1e-9;
+        let mut d = base.clone();
+        d.set_param("outcome.early_stop", 1.0 - base.get_param("outcome.early_stop").unwrap()).unwrap();
+        for (what, m) in [("a parameter", a), ("a choice", b), ("the reference", c), ("a switch", d)] {
+            assert_ne!(one(m.clone()), id, "{what}");
+            assert_ne!(model_digest(&m).unwrap(), model_digest(&base).unwrap(), "{what}");
+        }
+        assert_eq!(one(base.clone()), id);
+    }
+
+    #[test]
     fn bad_plans_name_the_key() {
         let m = Model::default();
         let one = |path: &str, v: f64| Plan::new(m.clone(), vec![Block { paths: vec![path.into()], values: vec![v] }], None).unwrap_err().to_string();
