@@ -270,3 +270,14 @@ def test_linspace_axes_hold_the_decimals_written() -> None:
     d3 = s.blocks[0][1][:, 0].tolist()
     assert d3[7] == 0.0 and d3[3] == -0.1 and d3[5] == -0.05 and d3[-1] == 0.175
     assert s.blocks[1][1][:, 0].tolist() == [0.9]
+
+
+def test_a_set_up_killed_before_sweep_json_is_started_afresh(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    env = dict(os.environ, _SYNSTAND_CRASH_BEFORE_RENAME="sweep.json")
+    p = _cli("sweep", str(write_spec(tmp_path)), "--out", str(out), env=env)
+    assert p.returncode == -signal.SIGKILL
+    assert (out / "plan.json").exists() and not (out / "sweep.json").exists()
+    p = _cli("sweep", str(write_spec(tmp_path)), "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    assert sweep.info(out)["complete"]

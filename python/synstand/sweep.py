@@ -654,6 +654,24 @@ def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
     return ", ".join(what) or "the plan"
 
 
+#: What `prepare` writes before sweep.json (which it writes last): a directory holding only
+#: these (e.g. after a kill during set-up) is ours and is set up afresh.
+_SETUP_NAMES = {".lock", "spec.toml", "plan.json", "model.json", "versions.json", "parts", "trajectories"}
+
+
+def _foreign(out: Path) -> bool:
+    """A directory that holds something other than an unfinished set-up of ours."""
+    if not out.is_dir():
+        return out.exists()
+    for f in out.iterdir():
+        if f.name in _SETUP_NAMES and (not f.is_dir() or not any(x for x in f.iterdir() if not x.name.endswith(".tmp"))):
+            continue
+        if f.name.startswith(".") and f.name.endswith(".tmp"):
+            continue
+        return True
+    return False
+
+
 def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple[dict, dict, Model]:
     """Create DIR (or check that it holds this same sweep). Returns (plan, manifest, model)."""
     out = Path(out)
@@ -676,7 +694,7 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
         if chunk_size is not None and chunk_size != stored:
             raise SynstandError(f"{out} was written with chunk size {stored}: resume with --chunk-size {stored} (or omit it)")
         return old_plan, manifest, model
-    if out.exists() and any(f.name != ".lock" for f in out.iterdir()):
+    if _foreign(out):
         raise SynstandError(f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an empty or new directory")
     cs = chunk_size or spec.chunk_size or DEFAULT_CHUNK_SIZE
     if cs < 1:
@@ -741,7 +759,7 @@ def run(
     threads = threads or default_threads()
     if threads < 1:
         raise SynstandError(f"threads = {threads} is out of range: allowed ≥ 1")
-    if out.exists() and not (out / "sweep.json").exists() and any(f.name != ".lock" for f in out.iterdir()):
+    if out.exists() and not (out / "sweep.json").exists() and _foreign(out):
         raise SynstandError(f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an empty or new directory")
     out.mkdir(parents=True, exist_ok=True)
     with _Lock(out):
