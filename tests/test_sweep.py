@@ -281,3 +281,16 @@ def test_a_set_up_killed_before_sweep_json_is_started_afresh(tmp_path: Path) -> 
     p = _cli("sweep", str(write_spec(tmp_path)), "--out", str(out))
     assert p.returncode == 0, p.stderr
     assert sweep.info(out)["complete"]
+
+
+def test_resume_refuses_when_stored_results_do_not_reproduce(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path)
+    out = tmp_path / "o"
+    sweep.run(spec, out, threads=1, chunk_size=4, max_chunks=1)
+    # Tamper with the stored row of point 0, as a changed engine would have produced it.
+    f = sweep.part_path(out, 0)
+    df = pl.read_parquet(f)
+    df = df.with_columns(pl.when(pl.col("point_index") == 0).then(pl.col("max_com_height_m") + 1e-12).otherwise(pl.col("max_com_height_m")).alias("max_com_height_m"))
+    df.write_parquet(f)
+    with pytest.raises(sweep.SynstandError, match="re-simulated now differs"):
+        sweep.run(spec, out, threads=1)

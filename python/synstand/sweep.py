@@ -776,10 +776,13 @@ def run(
         counts = {k: 0 for k in LABELS}
         t0 = time.perf_counter()
         points_run = 0
+        # Every point's model is valid, and (resuming) the engine still reproduces what is stored.
+        engine = _engine_from_plan(plan, threads if dask is None else 1)
+        engine.check()
+        if done and todo:
+            _check_reproduces(engine, out, min(done), cs)
         if dask is None:
             backend = f"local, {threads} thread{'s' if threads > 1 else ''}"
-            engine = _engine_from_plan(plan, threads)
-            engine.check()
             for c in todo:
                 live = (lambda k, base=done_points + points_run: progress(base + k, n)) if progress else None
                 df = _run_chunk(engine, plan, out, c, cs, live)
@@ -795,11 +798,35 @@ def run(
     return RunReport(out, manifest["name"], n, nc, len(done), len(todo), points_run, elapsed, counts, threads, backend)
 
 
+def _check_reproduces(engine: _core.SweepEngine, out: Path, chunk: int, chunk_size: int) -> None:
+    """Before resuming: re-simulate the first stored point and compare it bit for bit.
+    Catches an engine whose numerics changed without a version change (the model digest
+    covers the model, the version string covers releases, this covers the rest)."""
+    p = chunk * chunk_size
+    stored = pl.read_parquet(part_path(out, chunk)).filter(pl.col("point_index") == p).drop("chunk")
+    again = _frame(engine.run_indices(np.array([p], dtype=np.uint64)), engine.axis_paths, chunk).drop("chunk")
+    if stored.height != 1 or not _bitwise_equal(stored, again):
+        raise SynstandError(
+            f"{out}: point {p} re-simulated now differs from its stored row: the engine's results changed since this "
+            "sweep was started. Resuming would mix two engines; start a new sweep directory"
+        )
+
+
+def _bitwise_equal(a: pl.DataFrame, b: pl.DataFrame) -> bool:
+    if a.columns != b.columns or a.height != b.height:
+        return False
+    for c in a.columns:
+        if a[c].dtype == pl.Float64:
+            if not np.array_equal(a[c].to_numpy().view(np.uint64), b[c].to_numpy().view(np.uint64)):
+                return False
+        elif not a[c].equals(b[c]):
+            return False
+    return True
+
+
 def _run_dask(address: str, plan: dict, manifest: dict, out: Path, todo: list[int], counts: dict, progress: Callable[[int], Any]) -> tuple[str, int]:
     from dask.distributed import Client, LocalCluster, as_completed
 
-    # Check the plan (and every point's model) here, before shipping tasks.
-    _engine_from_plan(plan, 1).check()
     cluster = None
     if address.startswith("local:"):
         try:
