@@ -2,7 +2,7 @@
 //! samples fed to `outcome::Tracker` by hand, so every label, strategy and the stays_up /
 //! later-fall report can be produced on purpose.
 
-mod common;
+use crate::common;
 
 use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
 use synstand_core::outcome::{Label, Outcome, Sample, Strategy, Tracker};

@@ -3,7 +3,7 @@
 //! here from the segment table, plus I_a φ̇_a²), h from d/dt(∂T/∂θ̇) − ∂T/∂θ, g = ∂V/∂θ; the
 //! CoM, its Jacobian and the momentum rate; MODEL.md's reference points.
 
-mod common;
+use crate::common;
 
 use synstand_core::model::Model;
 use synstand_core::skeletal::{Chain, Mat4, Vec2, Vec4};

@@ -1,6 +1,6 @@
 //! Muscle law, PAPER.md eqs. (3)–(8) (MODEL.md "Muscles"): limits, symmetry, continuity.
 
-mod common;
+use crate::common;
 
 use synstand_core::model::{Model, PassiveLaw, MUSCLE_NAMES, N_MUSCLES};
 use synstand_core::muscle::{force_length, force_velocity, passive_elastic, MuscleSet, Vec12};

@@ -1,7 +1,7 @@
 //! The remaining stages on their own: synergy excitation (eqs. 9–12, 16: trapezoids, onset
 //! shift δ_j, amplitude scale α_j, clipping), joint resistance D (eq. 2), intrinsic impedance.
 
-mod common;
+use crate::common;
 
 use synstand_core::impedance::impedance_torque;
 use synstand_core::model::{Impedance, ImpedanceForm, Model, PerJoint, Synergy, TemporalPattern, Trapezoid, N_MUSCLES};

@@ -1,9 +1,9 @@
 //! Model files: the default loads and validates; every parameter is addressable and round
 //! trips; bad files are rejected with messages that name the key, the value and the range.
 
-mod common;
+use crate::common;
 
-use common::{load_text, repo_reader, with_line};
+use crate::common::{load_text, repo_reader, with_line};
 use std::collections::HashSet;
 use synstand_core::error::ModelError;
 use synstand_core::load::{sha256_hex, DEFAULT_MODEL_TOML};

@@ -10,7 +10,7 @@
 //! The convergence test therefore compares drifts over the window in which the two runs are
 //! still the same trajectory (joint angles within 0.01 rad): ratios ≈ 15–18 there.
 
-mod common;
+use crate::common;
 
 use synstand_core::forward::{derivative, Outputs, State};
 use synstand_core::integrator::rk4_step;

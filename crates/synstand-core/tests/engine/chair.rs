@@ -1,7 +1,7 @@
 //! Chair reaction Φ at the hip (PAPER.md eq. 1, §8; MODEL.md "Chair"): zero above H and
 //! outside the seat span; spring/damper; horizontal damping limited by friction; J^T F torques.
 
-mod common;
+use crate::common;
 
 use synstand_core::chair::{chair_force, chair_torques};
 use synstand_core::model::{Chair, Model};

@@ -2,7 +2,7 @@
 //! the default model, the inverse dynamics returns the actuator torques the forward pass
 //! applied (muscle + postural + impedance) to ≤ 1e-9 relative; and rigid round trips.
 
-mod common;
+use crate::common;
 
 use synstand_core::forward::{derivative, Outputs, State};
 use synstand_core::inverse::inverse_dynamics;

@@ -2,7 +2,7 @@
 //! ≈ 604 N on a seat compressed ≈ 0.060 m, hip at ≈ 0.495 m) and standing postures, whose
 //! gravity torques must match the analytic moments m g Δx of the segments above each joint.
 
-mod common;
+use crate::common;
 
 use synstand_core::inverse::inverse_dynamics;
 use synstand_core::model::Model;

@@ -1,6 +1,6 @@
 //! RK4 (PAPER.md §5) on its own, the floor reaction as the constraint force, determinism.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector2;
 use synstand_core::integrator::rk4_step;
