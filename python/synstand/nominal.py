@@ -49,9 +49,9 @@ class Fit:
     trapezoids: list[dict]
 
 
-def reference_motion(model: Model, targets: DesignTargets = DesignTargets(), maxiter: int = 300):
+def reference_motion(model: Model, targets: DesignTargets = DesignTargets()):
     design = ReferenceDesign(model, targets, dt_s=0.02)
-    x = design.optimise(maxiter=maxiter)
+    x = design.optimise()
     t = np.round(np.arange(0.0, targets.duration_s + 1e-9, REF_DT_S), 6)
     q, qd, qdd = design.evaluate(x, t)
     return t, q, qd, qdd
@@ -76,10 +76,68 @@ def impedance_along(model: Model, t: np.ndarray, q: np.ndarray, qd: np.ndarray) 
     return -k * (q - slow) - b * qd
 
 
-def static_activations(model: Model, q, qd, tau_muscle):
+# Template EMG for eq. (15)'s m̂ where no recording exists: muscle activity of sit-to-stand
+# as the literature and the paper describe it, built from the paper's four synergy roles
+# (PAPER.md §9): S1 trunk flexion (RA, with IL) for momentum; S2 TA pulls the shank and the
+# CoM forward; S3 VAS and ES (with GMA, RF, hamstrings) extend the body around seat-off;
+# S4 SOL (with GAS) decelerates the CoM and holds quiet standing (also Goulart & Valls-Solé
+# 1999; Khemlani et al. 1999). Times (onset, peak, offset) relative to seat-off, s; offset
+# None = held to the end. IL is deep (no surface EMG): weight 0.1 in eq. (15).
+TEMPLATE_SYNERGIES = (
+    ({"RA": 1.0, "IL": 0.6, "TA": 0.3}, (-0.80, -0.55, -0.20), 0.30),
+    ({"TA": 1.0, "RA": 0.2}, (-0.55, -0.15, 0.30), 0.30),
+    ({"VAS": 1.0, "ES": 0.9, "GMA": 0.7, "RF": 0.5, "BFL": 0.4, "BFS": 0.2, "LD": 0.2}, (-0.25, 0.15, 0.70), 0.30),
+    ({"SOL": 1.0, "GAS": 0.5, "BFL": 0.2}, (0.20, 0.60, None), 0.20),
+)
+TEMPLATE_WEIGHTS = {name: (0.1 if name == "IL" else 1.0) for name in _core.MUSCLE_NAMES}
+
+
+def template_emg(t: np.ndarray, t_seat_off_s: float) -> np.ndarray:
+    """m̂(t) (T, 12): the template synergies, triangular bursts (or a held rise)."""
+    out = np.zeros((len(t), 12))
+    for weights, (on, peak, off), amp in TEMPLATE_SYNERGIES:
+        on, peak = t_seat_off_s + on, t_seat_off_s + peak
+        rise = np.clip((t - on) / (peak - on), 0.0, 1.0)
+        if off is None:
+            c = amp * rise
+        else:
+            off = t_seat_off_s + off
+            c = amp * np.where(t < peak, rise, np.clip((off - t) / (off - peak), 0.0, 1.0))
+        for name, w in weights.items():
+            out[:, _core.MUSCLE_NAMES.index(name)] += w * c
+    return np.clip(out, 0.0, 1.0)
+
+
+def template_synergies(t_seat_off_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The template as (W0 (12, 4), trapezoid parameters (4, 5)) for `refit`."""
+    w0 = np.zeros((12, len(TEMPLATE_SYNERGIES)))
+    traps = []
+    for j, (weights, (on, peak, off), amp) in enumerate(TEMPLATE_SYNERGIES):
+        for name, w in weights.items():
+            w0[_core.MUSCLE_NAMES.index(name), j] = w
+        on, peak = t_seat_off_s + on, t_seat_off_s + peak
+        end = 3.5 if off is None else t_seat_off_s + off
+        traps.append([on, peak - on, 0.01 if off is not None else end - peak, max(end - peak, 0.01) if off is not None else 0.5, amp])
+    return w0, np.array(traps)
+
+
+def match_roles(w: np.ndarray, w_roles: np.ndarray) -> np.ndarray:
+    """Order of the columns of w that best matches the role columns (cosine, assignment)."""
+    from scipy.optimize import linear_sum_assignment
+
+    a = w / np.maximum(np.linalg.norm(w, axis=0), 1e-12)
+    b = w_roles / np.maximum(np.linalg.norm(w_roles, axis=0), 1e-12)
+    rows, cols = linear_sum_assignment(-(b.T @ a))
+    return cols[np.argsort(rows)]
+
+
+def static_activations(model: Model, q, qd, tau_muscle, target=None, weights=None):
+    """Eq. (15): min Σ w (m − m̂)² with the muscle torques equal to tau_muscle, 0 ≤ m ≤ 1."""
     b_map, tau_pe = model.muscle_torque_map(q, qd)
     n = len(q)
-    return _core.solve_activation_frames(b_map, tau_muscle - tau_pe, np.zeros((n, 12)), np.ones(12), np.zeros(12), np.ones(12))
+    target = np.zeros((n, 12)) if target is None else target
+    w = np.ones(12) if weights is None else np.array([weights[m] for m in _core.MUSCLE_NAMES])
+    return _core.solve_activation_frames(b_map, tau_muscle - tau_pe, target, w, np.zeros(12), np.ones(12))
 
 
 def trapezoid(t: np.ndarray, onset, rise_end, plateau_end, offset, amplitude) -> np.ndarray:
@@ -119,7 +177,7 @@ def nmf(m: np.ndarray, n: int, seed: int, restarts: int = 20) -> tuple[np.ndarra
     """W (12, n) with unit-max columns, C (n, T), R² (uncentred VAF); best of `restarts`."""
     best = None
     for r in range(restarts):
-        model = NMF(n_components=n, init="random", random_state=seed + r, max_iter=3000, tol=1e-7)
+        model = NMF(n_components=n, init="random", random_state=seed + r, max_iter=20000, tol=1e-6)
         w = model.fit_transform(m)  # m: (muscles, samples)
         err = np.sum((m - w @ model.components_) ** 2)
         if best is None or err < best[0]:
@@ -130,8 +188,9 @@ def nmf(m: np.ndarray, n: int, seed: int, restarts: int = 20) -> tuple[np.ndarra
     return w / scale, c * scale[:, None], 1.0 - err / np.sum(m**2)
 
 
-def refit(model: Model, t, q, qd, tau_target, W, traps, effort_weight=0.02, torque_scale=(10.0, 30.0, 30.0, 15.0)):
-    """Adjust W and trapezoids so that muscle torques along the reference match tau_target."""
+def refit(model: Model, t, q, qd, tau_target, W, traps, effort_weight=0.02, torque_scale=(10.0, 30.0, 30.0, 15.0), prior_weight=0.0, max_nfev=20000):
+    """Adjust W and trapezoids so that muscle torques along the reference match tau_target;
+    `prior_weight` pulls W towards the starting W (keeps the synergies' structure)."""
     b_map, tau_pe = model.muscle_torque_map(q, qd)
     n = W.shape[1]
     scale = np.asarray(torque_scale)
@@ -149,32 +208,40 @@ def refit(model: Model, t, q, qd, tau_target, W, traps, effort_weight=0.02, torq
     def res(x):
         m = activations(x)
         tau = np.einsum("tkm,mt->tk", b_map, m) + tau_pe
-        return np.concatenate([((tau - tau_target) / scale).ravel(), effort_weight * m.ravel()])
+        w, _ = unpack(x)
+        return np.concatenate([((tau - tau_target) / scale).ravel(), effort_weight * m.ravel(), prior_weight * (w - W).ravel()])
 
     x0 = np.concatenate([W.ravel(), np.asarray(traps).ravel()])
     lo = np.concatenate([np.zeros(12 * n), np.tile([t[0] - 2.0, 0.01, 0.0, 0.01, 0.0], n)])
     hi = np.concatenate([np.full(12 * n, 2.0), np.tile([t[-1], 3.0, 8.0, 3.0, 10.0], n)])
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
+    sol = least_squares(res, x0, bounds=(lo, hi), x_scale="jac", max_nfev=max_nfev)
     w, p = unpack(sol.x)
     return w, p, activations(sol.x)
 
 
-def derive(model: Model, n_synergies: int = 4, seed: int = 0, maxiter: int = 300) -> Fit:
-    t, q, qd, qdd = reference_motion(model, maxiter=maxiter)
+def derive(model: Model, n_synergies: int = 4, seed: int = 0, reference=None, prior_weight: float = 0.3) -> Fit:
+    t, q, qd, qdd = reference_motion(model) if reference is None else reference
     inv = model.inverse_dynamics(q, qd, qdd)
     tau_fb = impedance_along(model, t, q, qd)
     tau_target = inv.torque - tau_fb
-    m, residual, feasible = static_activations(model, q, qd, tau_target)
-    # NMF on 10 ms samples.
-    step = int(round(0.01 / REF_DT_S))
+    t_seat_off = t[np.flatnonzero(inv.force_chair[:, 1] <= 0.0)[0]]
+    step = int(round(0.01 / REF_DT_S))  # NMF and fits on 10 ms samples
+    ts, qs, qds, taus = t[::step], q[::step], qd[::step], tau_target[::step]
+    # m̂ of eq. (15): the role template, made consistent with the torques (structure kept).
+    w0, p0 = template_synergies(t_seat_off)
+    _, _, m_hat = refit(model, ts, qs, qds, taus, w0, p0, prior_weight=1.0)
+    m_hat_full = np.stack([np.interp(t, ts, m_hat[i]) for i in range(12)], axis=1)
+    w_eq = np.array([TEMPLATE_WEIGHTS[n] for n in _core.MUSCLE_NAMES])
+    m, residual, feasible = static_activations(model, q, qd, tau_target, m_hat_full, dict(zip(_core.MUSCLE_NAMES, w_eq)))
     W, C, r2 = nmf(m[::step].T, n_synergies, seed)
-    tt = t[::step]
-    traps = [fit_trapezoid_times(tt, C[j]) for j in range(n_synergies)]
-    # Order the synergies by onset (the paper numbers them in activation order).
-    order = np.argsort([p[0] for p in traps])
+    traps = [fit_trapezoid_times(ts, C[j]) for j in range(n_synergies)]
+    if n_synergies == w0.shape[1]:
+        order = match_roles(W, w0)  # the paper's numbering: S1 RA, S2 TA, S3 VAS+ES, S4 SOL
+    else:
+        order = np.argsort([p[0] for p in traps])  # otherwise in activation order
     W, traps = W[:, order], [traps[j] for j in order]
-    W2, P2, m_fit = refit(model, tt, q[::step], qd[::step], tau_target[::step], W, traps)
+    W2, P2, _ = refit(model, ts, qs, qds, taus, W, traps, prior_weight=prior_weight)
     trapezoids = []
     for j in range(n_synergies):
         on, re_, pe, off = _trap_from(P2[j, :4])
