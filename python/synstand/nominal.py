@@ -271,9 +271,9 @@ def write_synergy_toml(path: Path, W: np.ndarray, trapezoids: list[dict], proven
     path.write_text("\n".join(out) + "\n")
 
 
-def update_hashes(model_toml: Path) -> None:
+def update_hashes(model_toml: Path, names=("nominal_synergies.toml", "reference_motion.csv")) -> None:
     text = model_toml.read_text()
-    for name in ("nominal_synergies.toml", "reference_motion.csv"):
+    for name in names:
         h = hashlib.sha256((model_toml.parent / name).read_bytes()).hexdigest()
         text = re.sub(r'(file = "%s"\nsha256 = )"[^"]*"' % re.escape(name), r'\g<1>"%s"' % h, text)
     model_toml.write_text(text)
@@ -299,6 +299,14 @@ def main(argv: list[str] | None = None) -> None:
     write_synergy_toml(out / "nominal_synergies.toml", fit.W, fit.trapezoids, prov)
     update_hashes(out / "default.toml")
     print(f"wrote {out / 'reference_motion.csv'} and {out / 'nominal_synergies.toml'}")
+    # The own-posture variant: its own synergies, fitted with its impedance in the loop, on
+    # the same reference motion.
+    variant = Model.from_toml(out / "own_posture.toml")
+    vfit = derive(variant, args.synergies, args.seed, reference=(fit.t, fit.q, fit.qd, fit.qdd))
+    prov["impedance_form"] = dict(variant.choices())["impedance.form"]
+    write_synergy_toml(out / "own_posture_synergies.toml", vfit.W, vfit.trapezoids, prov)
+    update_hashes(out / "own_posture.toml", ("own_posture_synergies.toml",))
+    print(f"wrote {out / 'own_posture_synergies.toml'}")
 
 
 if __name__ == "__main__":
