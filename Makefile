@@ -11,10 +11,9 @@ $(BIN)/python:
 	$(BIN)/pip install --quiet --upgrade pip
 
 # Install the Python dependencies (pinned in pyproject.toml) and build the Rust extension.
+# (pip builds the extension in release mode through maturin, the PEP 517 backend.)
 $(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates models -type f -not -path '*/target/*' 2>/dev/null)
-	$(BIN)/pip install --quiet "maturin>=1.7,<2" "pytest>=8,<10" "mujoco>=3.2,<5"
-	$(BIN)/pip install --quiet -e . --no-build-isolation 2>/dev/null || $(BIN)/pip install --quiet -e .
-	VIRTUAL_ENV=$(CURDIR)/$(VENV) $(BIN)/maturin develop --release --quiet
+	$(BIN)/pip install --quiet -e ".[dev,bench]"
 	touch $(STAMP)
 
 setup: $(STAMP)
