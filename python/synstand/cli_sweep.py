@@ -88,7 +88,7 @@ def _print_summary(report, out: Path) -> None:
 @click.option("--threads", type=click.IntRange(min=1), default=None, help="Worker threads (default: all cores).")
 @click.option("--chunk-size", type=click.IntRange(min=1), default=None, help="Points per chunk / parquet part (default: the spec's, else 512).")
 @click.option("--dry-run", is_flag=True, help="Print the number of points and the estimated time (short timing probe); run nothing.")
-@click.option("--dask", "dask_address", default=None, metavar="ADDRESS|local:N", help="Run the chunks as Dask distributed tasks (a scheduler address, or local:N worker processes).")
+@click.option("--dask", "dask_address", default=None, metavar="ADDRESS|local:N", help="Run the chunks as Dask distributed tasks: a scheduler address (workers need this synstand build and DIR at the same path), or local:N one-thread worker processes. --threads is then unused.")
 def sweep_cmd(spec: Path, out: Path | None, threads: int | None, chunk_size: int | None, dry_run: bool, dask_address: str | None) -> None:
     """Run the sweep SPEC (TOML) into --out DIR, resumably."""
     from synstand import sweep
