@@ -873,7 +873,7 @@ def estimate(spec: Spec | str | Path, threads: int | None = None, probe: int | N
     engine = _core.SweepEngine(model.core, spec.blocks, spec.duration_s, threads)
     engine.check()
     n = engine.n_points
-    k = min(n, probe or max(4 * threads, 8))
+    k = min(n, probe or max(16 * threads, 16))
     idx = np.unique(np.linspace(0, n - 1, k).round().astype(np.uint64))
     t0 = time.perf_counter()
     engine.run_indices(idx)
