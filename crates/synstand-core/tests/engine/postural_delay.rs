@@ -210,3 +210,30 @@ fn without_delay_the_controller_acts_at_once() {
     println!("no delay: Δτ_knee at t_step: {d} (K_P Δ = {})", kp * 0.05);
     assert!((d - kp * 0.05).abs() < 0.01 * kp * 0.05, "{d} vs {}", kp * 0.05);
 }
+
+#[test]
+fn a_delay_between_steps_is_interpolated_linearly() {
+    // λ = 100.5 steps: at the row t_step + λ − h/2 the controller sees the error half-way
+    // between the samples at t_step − h and t_step, i.e. half the step; a row later, all of it.
+    let mut base = Model::default();
+    base.set_param("postural.delay_s", 0.1005).unwrap();
+    base.set_param("postural.torque_min_nm", -1e5).unwrap();
+    base.set_param("postural.torque_max_nm", 1e5).unwrap();
+    base.set_choice("impedance.form", "own_posture").unwrap();
+    let (n_s, delta) = (700usize, 0.05);
+    let mut a = base.clone();
+    a.reference = resampled_reference(&base, None, 0.0);
+    let mut b = base.clone();
+    b.reference = resampled_reference(&base, Some(n_s), delta);
+    let ta = simulate(&Engine::new(a), Some(1.0), true).trajectory.unwrap();
+    let tb = simulate(&Engine::new(b), Some(1.0), true).trajectory.unwrap();
+    let kp = base.postural.kp_nm_per_rad.knee;
+    let d = |i: usize| tb.torque_postural[4 * i + 1] - ta.torque_postural[4 * i + 1];
+    let half = n_s + 100; // t = t_step + 0.1 = t_step + λ − h/2
+    for i in 0..half {
+        assert_eq!(d(i), 0.0, "row {i}");
+    }
+    println!("λ = 100.5 steps: Δτ_knee {} then {} (K_P Δ = {})", d(half), d(half + 1), kp * delta);
+    assert!((d(half) - 0.5 * kp * delta).abs() < 0.01 * kp * delta, "half-way: {}", d(half));
+    assert!((d(half + 1) - kp * delta).abs() < 0.01 * kp * delta, "full: {}", d(half + 1));
+}
