@@ -418,3 +418,20 @@ def test_classify_matches_simulate(model, default_run):
     for k in ("seat_off_time_s", "com_x_at_seat_off_m", "time_com_reaches_eta_s", "max_com_height_m", "success_time_s", "fall_time_s"):
         a, b = o["metrics"][k], out.metrics[k]
         assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, abs=1e-12), k
+
+
+def test_with_synergies_loads_a_synergy_file(model, tmp_path):
+    shifted = model.replace({"synergy.1.onset_shift_s": 0.1})
+    m = shifted.with_synergies(ROOT / "models" / "nominal_synergies.toml")
+    # The default's own synergy file: the same synergies, with the shifts reset to 0.
+    assert m.n_synergies == model.n_synergies
+    for a, b in zip(m.synergies(), model.synergies()):
+        np.testing.assert_array_equal(a["weights"], b["weights"])
+        assert a["kind"] == b["kind"]
+        assert a["onset_shift_s"] == 0.0 and a["amplitude_scale"] == 1.0
+    with pytest.raises(SynstandError, match="cannot read synergy file"):
+        model.with_synergies(tmp_path / "none.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[synergy]]\nweights = { QUAD = 1.0 }\ntrapezoid = { onset_s = 0.1, rise_end_s = 0.2, plateau_end_s = 0.3, offset_s = 0.4, amplitude = 1.0 }\n')
+    with pytest.raises(SynstandError, match=r"synergy\.1\.weight\.QUAD: unknown muscle"):
+        model.with_synergies(bad)
