@@ -1,0 +1,227 @@
+"""The paper's figures (PNG, matplotlib, Agg), drawn from one `synstand reproduce` run.
+
+- Fig. 4: mean R² (± range over trials) versus N, the 95 % line, the chosen N;
+- Fig. 5: spatial patterns W (bars) and temporal patterns C (mean ± sd over trials) with their trapezoids;
+- Fig. 6: joint torques from the synergies (muscles) vs feedback: postural control and, separately,
+  the intrinsic impedance, per joint;
+- Fig. 7: simulated vs reference joint angles (with the trials' measured angles), and hip (chair) /
+  foot (floor) reaction forces vs the trials' force plates;
+- Fig. 8: CoM paths of the onset sweep over the feet support area and η, and stick-figure strips of
+  three runs (δ3 = −100, −50, +50 ms: the paper's failure, momentum and stabilisation cases).
+
+Figures 6–8 are drawn for each synergy set (`extracted`, `nominal`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from synstand._core import JOINT_NAMES, MUSCLE_NAMES  # noqa: E402
+
+DPI = 110
+LABEL_COLOURS = {"stood_up": "#2ca02c", "fell_forward": "#d62728", "fell_backward": "#9467bd", "unable_to_lift": "#7f7f7f",
+                 "diverged": "#000000"}
+SHIFT_COLOURS = {-0.10: "#d62728", -0.05: "#ff7f0e", 0.0: "#2ca02c", 0.05: "#1f77b4", 0.10: "#9467bd"}
+STRIP_SHIFTS = (-0.10, -0.05, 0.05)
+STRIP_TIMES_S = (0.0, 0.5, 0.8, 1.0, 1.2, 1.4, 1.6, 2.0, 2.5, 3.0)
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _synthetic_tag(summary: Mapping[str, Any]) -> str:
+    return " — synthetic trials: consistency check, not a validation" if summary["synthetic"] else ""
+
+
+def fig4(path: Path, summary: Mapping[str, Any]) -> Path:
+    e = summary["extraction"]
+    ns = sorted(int(k) for k in e["r2_mean"])
+    mean = np.array([e["r2_mean"][str(n)] for n in ns])
+    lo = np.array([e["r2_min"][str(n)] for n in ns])
+    hi = np.array([e["r2_max"][str(n)] for n in ns])
+    fig, ax = plt.subplots(figsize=(6, 4.2), layout="constrained")
+    ax.errorbar(ns, mean, yerr=[mean - lo, hi - mean], marker="o", capsize=3, color="#1f77b4", label="mean R² (bars: min–max over trials)")
+    ax.axhline(0.95, color="#d62728", ls="--", lw=1, label="95 %")
+    k = e["n_chosen"]
+    ax.plot([k], [e["r2_mean"][str(k)]], marker="*", ms=16, color="#d62728", ls="none", label=f"chosen N = {k}")
+    ax.set_xlabel("number of synergies N")
+    ax.set_ylabel("R² (uncentred VAF)")
+    ax.set_xticks(ns)
+    ax.set_ylim(max(0.0, min(lo.min(), 0.9) - 0.05), 1.005)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(f"Fig. 4: R² vs N ({len(summary['trials'])} trials){' — synthetic trials' if summary['synthetic'] else ''}", fontsize=10)
+    return _save(fig, path)
+
+
+def fig5(path: Path, summary: Mapping[str, Any], ex: Any) -> Path:
+    from synstand.synergy import trapezoid
+
+    a = ex.analysis
+    n = a.n
+    w = ex.W12
+    t = a.t
+    mc, sd = a.mean_pattern(), a.C.std(axis=0)
+    fig, axes = plt.subplots(n, 2, figsize=(10, 1.9 * n + 0.8), layout="constrained", squeeze=False,
+                             gridspec_kw={"width_ratios": [1, 1.4]})
+    x = np.arange(len(MUSCLE_NAMES))
+    for j in range(n):
+        axw, axc = axes[j]
+        axw.bar(x, w[:, j], color="#1f77b4")
+        axw.set_xticks(x, MUSCLE_NAMES if j == n - 1 else [""] * len(x), rotation=90, fontsize=8)
+        axw.set_ylim(0, 1.05)
+        axw.set_ylabel(f"S{j + 1}")
+        axc.fill_between(t, mc[j] - sd[j], mc[j] + sd[j], color="#aaaaaa", alpha=0.5, lw=0, label="C: mean ± sd over trials")
+        axc.plot(t, mc[j], color="#333333", lw=1)
+        tr = a.trapezoids[j]
+        axc.plot(t, trapezoid(t, tr["onset_s"], tr["rise_end_s"], tr["plateau_end_s"], tr["offset_s"], tr["amplitude"]),
+                 color="#d62728", lw=1.5, label="trapezoid")
+        axc.axvline(0.0, color="k", lw=0.6, ls=":")
+        axc.set_xlim(t[0], t[-1])
+        if j == n - 1:
+            axc.set_xlabel("time from seat-off (s)")
+        if j == 0:
+            axc.legend(fontsize=7, loc="upper right")
+            axw.set_title("spatial patterns W (unit max)", fontsize=9)
+            axc.set_title("temporal patterns C", fontsize=9)
+    fig.suptitle(f"Fig. 5: extracted synergies (N = {n}){' — synthetic trials' if summary['synthetic'] else ''}", fontsize=10)
+    return _save(fig, path)
+
+
+def fig6(path: Path, key: str, result: Any) -> Path:
+    tr = result.trajectory
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), layout="constrained", sharex=True)
+    for k, ax in enumerate(axes.flat):
+        ax.plot(tr.t, tr.torque_muscle[:, k], color="#1f77b4", lw=1.5, label="synergies (muscles)")
+        ax.plot(tr.t, tr.torque_postural[:, k], color="#d62728", lw=1, label="postural control (delayed PID)")
+        ax.plot(tr.t, tr.torque_impedance[:, k], color="#ff7f0e", lw=1, label="intrinsic impedance")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_title(JOINT_NAMES[k], fontsize=9)
+        ax.set_ylabel("torque (N·m)")
+        ax.grid(alpha=0.3)
+        if k >= 2:
+            ax.set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=7)
+    mt = result.outcome.metrics
+    fig.suptitle(f"Fig. 6: joint torques, {key} synergies, δ3 = 0 ({result.outcome.label}); feedback share "
+                 f"{mt['feedback_torque_share']:.1%} (postural {mt['postural_torque_share']:.1%}, impedance {mt['impedance_torque_share']:.1%})",
+                 fontsize=10)
+    return _save(fig, path)
+
+
+def fig7(path: Path, key: str, result: Any, summary: Mapping[str, Any], trials: Mapping[str, np.ndarray]) -> Path:
+    tr = result.trajectory
+    fig, axes = plt.subplots(2, 4, figsize=(14, 6.2), layout="constrained")
+    ts = trials["t_sim"]
+    for k in range(4):
+        ax = axes[0, k]
+        m, s = np.degrees(trials["q_mean"][:, k]), np.degrees(trials["q_sd"][:, k])
+        ax.fill_between(ts, m - s, m + s, color="#bbbbbb", alpha=0.6, lw=0, label="trials (mean ± sd)")
+        ax.plot(tr.t, np.degrees(tr.reference_q[:, k]), color="k", ls="--", lw=1, label="reference")
+        ax.plot(tr.t, np.degrees(tr.q[:, k]), color="#1f77b4", lw=1.5, label="simulated")
+        ax.set_title(f"{JOINT_NAMES[k]} angle", fontsize=9)
+        ax.set_ylabel("deg")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    panels = [("seat", "force_chair", 0, "hip (chair) force, forward"), ("seat", "force_chair", 1, "hip (chair) force, up"),
+              ("feet", "force_floor", 0, "foot (floor) force, forward"), ("feet", "force_floor", 1, "foot (floor) force, up")]
+    for ax, (plate, attr, c, title) in zip(axes[1], panels):
+        if f"{plate}_mean" in trials:
+            m, s = trials[f"{plate}_mean"][:, c], trials[f"{plate}_sd"][:, c]
+            ax.fill_between(ts, m - s, m + s, color="#bbbbbb", alpha=0.6, lw=0, label="force plate (mean ± sd)")
+            ax.plot(ts, m, color="#555555", lw=0.8)
+        ax.plot(tr.t, getattr(tr, attr)[:, c], color="#1f77b4", lw=1.2, label="simulated")
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("N")
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+    axes[1, 0].legend(fontsize=7)
+    fig.suptitle(f"Fig. 7: simulated vs reference/measured, {key} synergies, δ3 = 0 ({result.outcome.label}){_synthetic_tag(summary)}",
+                 fontsize=10)
+    return _save(fig, path)
+
+
+def _stick(ax: plt.Axes, pts: np.ndarray, dx: float, colour: str, alpha: float) -> None:
+    ax.plot(pts[:, 0] + dx, pts[:, 1], "-o", color=colour, lw=1.5, ms=2.5, alpha=alpha)
+
+
+def fig8(path: Path, key: str, set_runs: Any, summary: Mapping[str, Any]) -> Path:
+    model = set_runs.model
+    runs = set_runs.runs
+    x0, x1 = summary["support_x_m"]
+    eta = summary["height_threshold_m"]
+    strips = [d for d in STRIP_SHIFTS if d in runs]
+    fig = plt.figure(figsize=(13, 4.2 + 2.6 * len(strips)), layout="constrained")
+    gs = fig.add_gridspec(1 + len(strips), 3, height_ratios=[1.6] + [1.0] * len(strips))
+    ax = fig.add_subplot(gs[0, 0])
+    ax.axvspan(x0, x1, color="#2ca02c", alpha=0.12, label="feet support area")
+    ax.axhline(eta, color="k", ls="--", lw=1, label=f"η = {eta:g} m")
+    axx, axy = fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[0, 2])
+    axx.axhspan(x0, x1, color="#2ca02c", alpha=0.12)
+    axy.axhline(eta, color="k", ls="--", lw=1)
+    for d, r in runs.items():
+        tr, o = r.trajectory, r.outcome
+        c = SHIFT_COLOURS.get(round(d, 3), "#333333")
+        lab = f"δ3 = {d * 1000:+.0f} ms: {o.label}" + (f", {o.strategy}" if o.strategy != "none" else "")
+        ax.plot(tr.com[:, 0], tr.com[:, 1], color=c, lw=1.3, label=lab)
+        axx.plot(tr.t, tr.com[:, 0], color=c, lw=1.2)
+        axy.plot(tr.t, tr.com[:, 1], color=c, lw=1.2)
+        so = o.metrics.get("lift_off_time_s", float("nan"))
+        if np.isfinite(so):
+            i = min(int(np.searchsorted(tr.t, so)), len(tr.t) - 1)
+            ax.plot(tr.com[i, 0], tr.com[i, 1], "o", color=c, ms=5)
+    ax.set_xlabel("CoM x (m)")
+    ax.set_ylabel("CoM y (m)")
+    ax.set_xlim(-0.5, 0.45)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title("CoM paths (dots: lift-off)", fontsize=9)
+    axx.set_title("CoM x vs time (band: support area)", fontsize=9)
+    axy.set_title("CoM y vs time", fontsize=9)
+    for a_ in (axx, axy):
+        a_.set_xlabel("time (s)")
+        a_.grid(alpha=0.3)
+    axx.set_ylim(-0.6, 0.5)
+    h = model.get("chair.height_m")
+    for row, d in enumerate(strips, start=1):
+        sa = fig.add_subplot(gs[row, :])
+        tr, o = runs[d].trajectory, runs[d].outcome
+        spacing = 0.9
+        for k, ts in enumerate(STRIP_TIMES_S):
+            i = min(int(np.searchsorted(tr.t, ts)), len(tr.t) - 1)
+            pts = model.joint_positions(tr.q[i])
+            dx = k * spacing
+            sa.plot([dx - 0.6, dx - 0.1], [h, h], color="#8c564b", lw=3, alpha=0.5)
+            sa.plot([dx + x0, dx + x1], [0, 0], color="#2ca02c", lw=4, alpha=0.5)
+            _stick(sa, pts, dx, SHIFT_COLOURS.get(round(d, 3), "#333333"), 1.0)
+            sa.plot(tr.com[i, 0] + dx, tr.com[i, 1], "x", color="k", ms=5)
+            sa.text(dx, -0.12, f"{tr.t[i]:.1f} s", ha="center", fontsize=7)
+        sa.axhline(eta, color="k", ls="--", lw=0.6)
+        sa.set_aspect("equal")
+        sa.set_xlim(-0.75, spacing * (len(STRIP_TIMES_S) - 1) + 0.6)
+        sa.set_ylim(-0.2, 1.9)
+        sa.set_yticks([])
+        sa.set_xticks([])
+        sa.set_title(f"δ3 = {d * 1000:+.0f} ms: {o.label}, strategy {o.strategy}, x_CoM at lift-off "
+                     f"{o.metrics.get('com_x_at_lift_off_m', float('nan')):+.3f} m (x: CoM; green: support area; brown: seat)", fontsize=9)
+    fig.suptitle(f"Fig. 8: onset of synergy {set_runs.shifted} shifted by δ3, {key} synergies", fontsize=10)
+    return _save(fig, path)
+
+
+def all_figures(out: Path, summary: Mapping[str, Any], ex: Any, sets: Mapping[str, Any], trials: Mapping[str, np.ndarray]) -> dict[str, Path]:
+    figs = {"fig4": fig4(out / "fig4_r2.png", summary), "fig5": fig5(out / "fig5_synergies.png", summary, ex)}
+    for key, sr in sets.items():
+        figs[f"fig6_{key}"] = fig6(out / f"fig6_torques_{key}.png", key, sr.nominal)
+        figs[f"fig7_{key}"] = fig7(out / f"fig7_angles_forces_{key}.png", key, sr.nominal, summary, trials)
+        figs[f"fig8_{key}"] = fig8(out / f"fig8_onset_sweep_{key}.png", key, sr, summary)
+    return figs
