@@ -148,15 +148,15 @@ fn end_to_end_the_postural_torque_changes_exactly_lambda_after_a_reference_step(
     base.set_param("postural.torque_max_nm", 1e5).unwrap();
     // The impedance must not see the reference (the default form does not; force it).
     base.set_choice("impedance.form", "own_posture").unwrap();
-    let (n_s, delta) = (700usize, 0.05);
+    let (n_s, delta) = (300usize, 0.05); // still seated: whatever the synergies do later
     let t_step = n_s as f64 * H;
     let mut a = base.clone();
     a.reference = resampled_reference(&base, None, 0.0);
     let mut b = base.clone();
     b.reference = resampled_reference(&base, Some(n_s), delta);
     let (ea, eb) = (Engine::new(a), Engine::new(b));
-    let ta = simulate(&ea, Some(1.0), true).trajectory.unwrap();
-    let tb = simulate(&eb, Some(1.0), true).trajectory.unwrap();
+    let ta = simulate(&ea, Some(0.5), true).trajectory.unwrap();
+    let tb = simulate(&eb, Some(0.5), true).trajectory.unwrap();
     let lambda_rows = 100;
     let first = n_s + lambda_rows; // row at t_step + λ
     assert!(ta.len() > first + 1 && tb.len() > first + 1, "the runs must last past t_step + λ");
@@ -195,13 +195,13 @@ fn without_delay_the_controller_acts_at_once() {
     base.set_param("postural.torque_min_nm", -1e5).unwrap();
     base.set_param("postural.torque_max_nm", 1e5).unwrap();
     base.set_choice("impedance.form", "own_posture").unwrap();
-    let n_s = 700usize;
+    let n_s = 300usize;
     let mut a = base.clone();
     a.reference = resampled_reference(&base, None, 0.0);
     let mut b = base.clone();
     b.reference = resampled_reference(&base, Some(n_s), 0.05);
-    let ta = simulate(&Engine::new(a), Some(0.8), true).trajectory.unwrap();
-    let tb = simulate(&Engine::new(b), Some(0.8), true).trajectory.unwrap();
+    let ta = simulate(&Engine::new(a), Some(0.4), true).trajectory.unwrap();
+    let tb = simulate(&Engine::new(b), Some(0.4), true).trajectory.unwrap();
     for i in 0..n_s - 1 {
         assert_eq!(ta.torque_postural[4 * i + 1], tb.torque_postural[4 * i + 1], "row {i}");
     }
@@ -220,13 +220,13 @@ fn a_delay_between_steps_is_interpolated_linearly() {
     base.set_param("postural.torque_min_nm", -1e5).unwrap();
     base.set_param("postural.torque_max_nm", 1e5).unwrap();
     base.set_choice("impedance.form", "own_posture").unwrap();
-    let (n_s, delta) = (700usize, 0.05);
+    let (n_s, delta) = (300usize, 0.05); // still seated: whatever the synergies do later
     let mut a = base.clone();
     a.reference = resampled_reference(&base, None, 0.0);
     let mut b = base.clone();
     b.reference = resampled_reference(&base, Some(n_s), delta);
-    let ta = simulate(&Engine::new(a), Some(1.0), true).trajectory.unwrap();
-    let tb = simulate(&Engine::new(b), Some(1.0), true).trajectory.unwrap();
+    let ta = simulate(&Engine::new(a), Some(0.5), true).trajectory.unwrap();
+    let tb = simulate(&Engine::new(b), Some(0.5), true).trajectory.unwrap();
     let kp = base.postural.kp_nm_per_rad.knee;
     let d = |i: usize| tb.torque_postural[4 * i + 1] - ta.torque_postural[4 * i + 1];
     let half = n_s + 100; // t = t_step + 0.1 = t_step + λ − h/2
