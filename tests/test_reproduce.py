@@ -207,3 +207,30 @@ def test_empty_trials_folder_is_a_clear_error(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match="no C3D trials"):
         reproduce.run(tmp_path / "o", trials_dir=tmp_path / "empty", quick=True)
+
+
+def test_sweep_engine_cross_check_and_trapezoid_diagnostic(out):
+    s = json.loads((out / "results.json").read_text())
+    sc = s["sweep_check"]
+    if sc["ran"]:
+        assert sc["points"] == len(D3) and sc["agrees"], sc
+        assert (out / sc["dir"] / "sweep.json").is_file()
+    sw = s["swap_diagnostic"]
+    assert sorted(sw) == [f"S{j + 1}" for j in range(s["sets"]["extracted"]["n_synergies"])]
+    text = (out / "report.md").read_text()
+    assert "Which trapezoid matters" in text
+    m = synstand.Model.default().with_synergies(out / "diagnostic" / "extracted_S4_sampled.toml")
+    assert sw["S4"]["d3_0ms"] == synstand.simulate(m, onset_shifts_s={3: 0.0}, record=False).outcome.label
+
+
+def test_model_variant(out, tmp_path):
+    variant = synstand.model.MODELS_DIR / "own_posture.toml"
+    if not variant.is_file():
+        pytest.skip("no own_posture variant in models/")
+    m = synstand.Model.from_toml(variant)
+    rep = reproduce.run(tmp_path / "v", trials_dir=out / "trials", quick=True, record=False, model_path=variant)
+    assert rep.summary["model"] == m.name and rep.summary["impedance_form"] == "own_posture"
+    assert rep.summary["sets"]["nominal"]["onsets_s"] == pytest.approx(reproduce.synergy_onsets_s(m))
+    label = synstand.simulate(m, onset_shifts_s={3: 0.0}, record=False).outcome.label
+    assert rep.summary["sets"]["nominal"]["runs"]["d3_0ms"]["label"] == label
+    assert f"from `{variant}`" in (tmp_path / "v" / "report.md").read_text()

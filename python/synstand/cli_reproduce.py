@@ -13,8 +13,10 @@ import click
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="output folder (report.md, figures, data)")
 @click.option("--quick", is_flag=True, help="5 trials, 2 NMF restarts, N ≤ 6, recordings at 10 ms: for tests, not for conclusions")
 @click.option("--seed", type=int, default=0, show_default=True, help="seed of the generated trials and of the NMF restarts")
+@click.option("--model", "model_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="model TOML (e.g. models/own_posture.toml; default: the default model); its synergies are the nominal set")
 @click.option("--no-record", is_flag=True, help="do not write the Rerun recordings")
-def reproduce_cmd(trials_dir: Path | None, out: Path, quick: bool, seed: int, no_record: bool) -> None:
+def reproduce_cmd(trials_dir: Path | None, out: Path, quick: bool, seed: int, model_path: Path | None, no_record: bool) -> None:
     """Trials → extraction → simulations → Fig. 8 sweep → figures, report.md with the paper's claims checked."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -32,7 +34,7 @@ def reproduce_cmd(trials_dir: Path | None, out: Path, quick: bool, seed: int, no
                 tasks[stage] = prog.add_task(stage, total=total)
             prog.update(tasks[stage], completed=done, total=total)
 
-        rep = reproduce.run(out, trials_dir=trials_dir, quick=quick, seed=seed, record=not no_record, progress=cb)
+        rep = reproduce.run(out, trials_dir=trials_dir, quick=quick, seed=seed, record=not no_record, model_path=model_path, progress=cb)
     t = Table(title="the paper's claims (PAPER.md §9), recomputed by this run", show_lines=True)
     for c in ("claim", "paper", "extracted synergies", "holds", "nominal synergies", "holds"):
         t.add_column(c, overflow="fold")
@@ -45,6 +47,9 @@ def reproduce_cmd(trials_dir: Path | None, out: Path, quick: bool, seed: int, no
         con.print(f"[yellow]{reproduce.SYNTHETIC_NOTE}[/yellow]", soft_wrap=True)
     if rep.summary.get("recording_error"):
         con.print(f"[yellow]no recordings: {rep.summary['recording_error']}[/yellow]")
+    sc = rep.summary.get("sweep_check") or {}
+    if sc.get("ran") and not sc["agrees"]:
+        con.print(f"[red]the sweep engine disagrees with the direct simulations: {'; '.join(sc['differences'])}[/red]")
     con.print(f"wrote {rep.report} ({len(rep.figures)} figures, {len(rep.recordings)} recordings) in {rep.summary['wall_time_s']:.1f} s")
 
 

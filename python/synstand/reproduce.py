@@ -56,9 +56,9 @@ DURATION_S = 3.0
 SETS = ("extracted", "nominal")
 #: A diagnostic set (not in the claim table): the extracted W with the sampled mean temporal patterns instead of trapezoids.
 DIAGNOSTIC_SET = "extracted_sampled"
-SET_TITLES = {"extracted": "extracted synergies (this run's extraction)", "nominal": "nominal synergies (the default model's)",
+SET_TITLES = {"extracted": "extracted synergies (this run's extraction)", "nominal": "nominal synergies (the model's own)",
               DIAGNOSTIC_SET: "extracted W with the sampled mean temporal patterns C (no trapezoids; diagnostic)"}
-SYNTHETIC_NOTE = ("The trials are synthetic (synstand's reference subject, generated from the default model and its nominal "
+SYNTHETIC_NOTE = ("The trials are synthetic (synstand's reference subject, generated from the model simulated here and its nominal "
                   "synergies): the extraction recovers what was put in, and the simulated-vs-measured comparisons are consistency "
                   "checks, not a validation. None of this confirms the paper's physiology.")
 
@@ -241,6 +241,7 @@ def run(
     n_trials: int | None = None,
     restarts: int | None = None,
     record: bool = True,
+    model_path: str | Path | None = None,
     progress: Progress | None = None,
 ) -> Reproduction:
     """The whole study into `out` (see the module doc). `quick`: 5 trials, 2 NMF restarts, N ≤ 6,
@@ -255,7 +256,7 @@ def run(
     n_trials = n_trials or (5 if quick else 17)
     restarts = restarts or (2 if quick else 10)
     n_max = 6 if quick else 8
-    base = Model.default()
+    base = Model.default() if model_path is None else Model.from_toml(model_path)
 
     # 1. Trials.
     if trials_dir is None:
@@ -309,6 +310,12 @@ def run(
             "runs": runs_info,
         }
 
+    # Diagnostic: which trapezoid fit matters — the extracted set with one synergy's trapezoid replaced by its sampled pattern.
+    swaps = _swap_diagnostic(out / "diagnostic", base, ex)
+    step("simulating (3 synergy sets × δ3)", total, total)
+    # Cross-check: the same Fig. 8 points of the nominal set through the sweep engine (parquet, `synstand map`-ready).
+    sweep_check = _sweep_check(out, base, model_path, sets["nominal"], step)
+
     # 4. Summary (results.json), figures, recordings, claims, report.
     ch = a.choice
     summary: dict[str, Any] = {
@@ -331,6 +338,9 @@ def run(
             "plate_residual_rms_n": {k: v.mean(axis=0).tolist() for k, v in ex.prepared.plate_residual_rms_n.items()},
         },
         "sets": per_set,
+        "swap_diagnostic": swaps,
+        "sweep_check": sweep_check,
+        "model_path": None if model_path is None else str(model_path),
     }
     truth = Path(paths[0]).parent / "ground_truth_synergies.toml"
     if ex.synthetic and truth.is_file():
@@ -364,6 +374,64 @@ def run(
     (out / "claims.json").write_text(json.dumps(rows, indent=1, allow_nan=False) + "\n")
     rep = write_report(out / "report.md", summary, rows, figs)
     return Reproduction(out, summary, rows, sets, ex, figs, recs, rep)
+
+
+def _swap_diagnostic(folder: Path, base: Model, ex: Any) -> dict[str, dict[str, str]]:
+    """Labels per δ3 of the extracted set with synergy j's trapezoid replaced by its sampled mean pattern (j = 1 … N)."""
+    from synstand import synergy
+
+    folder.mkdir(exist_ok=True)
+    trap, samp = ex.patterns_sim("trapezoid"), ex.patterns_sim("sampled")
+    out: dict[str, dict[str, str]] = {}
+    if ex.analysis.n < 3:
+        return out
+    for j in range(ex.analysis.n):
+        pats = [samp[k] if k == j else trap[k] for k in range(ex.analysis.n)]
+        path = synergy.write_synergy_toml(folder / f"extracted_S{j + 1}_sampled.toml", ex.W12, pats,
+                                          {"note": f"diagnostic: the extracted set with S{j + 1}'s trapezoid replaced by its sampled mean pattern"})
+        m = base.with_synergies(path)
+        out[f"S{j + 1}"] = {run_name(d): simulate(m, onset_shifts_s={3: d}, duration_s=DURATION_S, record=False).outcome.label for d in D3_S}
+    return out
+
+
+def _sweep_check(out: Path, base: Model, model_path: str | Path | None, nominal: SetRuns, step: Progress) -> dict[str, Any]:
+    """Run the nominal set's Fig. 8 points through `synstand.sweep` and compare with the direct simulations."""
+    import shutil
+
+    try:
+        from synstand import sweep
+    except Exception as e:  # the sweep module missing or broken: say so
+        return {"ran": False, "error": f"synstand.sweep not importable ({type(e).__name__}: {e})"}
+    if nominal.shifted is None:
+        return {"ran": False, "error": "the nominal set has no synergy 3"}
+    spec = out / "fig8_sweep.toml"
+    lines = ["# Written by synstand reproduce: the paper's Fig. 8 points of the nominal set", "[sweep]", 'name = "reproduce_fig8"',
+             f"duration_s = {DURATION_S}"]
+    if model_path is not None:
+        lines.append(f"model = {json.dumps(str(Path(model_path).resolve()))}")
+    lines += ["", "[axes]", '"synergy.3.onset_shift_s" = [' + ", ".join(repr(d) for d in D3_S) + "]", ""]
+    spec.write_text("\n".join(lines))
+    sdir = out / "sweep_fig8"
+    if sdir.exists():
+        shutil.rmtree(sdir)  # our own output of an earlier run: re-run from scratch
+    try:
+        step("Fig. 8 points through the sweep engine", 0, 1)
+        sweep.run(spec, sdir, threads=1)
+        df = sweep.load(sdir).sort("synergy.3.onset_shift_s")
+        step("Fig. 8 points through the sweep engine", 1, 1)
+    except Exception as e:  # report, do not fail the study
+        return {"ran": False, "error": f"{type(e).__name__}: {e}"}
+    rows = df.to_dicts()
+    diffs = []
+    for r in rows:
+        d = float(r["synergy.3.onset_shift_s"])
+        o = nominal.runs[min(nominal.runs, key=lambda x: abs(x - d))].outcome
+        for k, a, b in (("label", r["label"], o.label), ("strategy", r["strategy"], o.strategy),
+                        ("seat_off_time_s", r["seat_off_time_s"], o.metrics["seat_off_time_s"]),
+                        ("max_com_height_m", r["max_com_height_m"], o.metrics["max_com_height_m"])):
+            if not (a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))):
+                diffs.append(f"{run_name(d)} {k}: sweep {a!r}, simulate {b!r}")
+    return {"ran": True, "points": len(rows), "dir": sdir.name, "spec": spec.name, "agrees": not diffs, "differences": diffs}
 
 
 # Claims -----------------------------------------------------------------------------------------------
@@ -580,12 +648,13 @@ def _r2_markdown(summary: Mapping[str, Any]) -> str:
 def write_report(path: Path, summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], figs: Mapping[str, Path]) -> Path:
     e = summary["extraction"]
     fig = lambda k, alt: f"![{alt}]({figs[k].name})\n" if k in figs else f"*(figure {k} not drawn)*\n"  # noqa: E731
+    model_file = f" from `{summary['model_path']}`" if summary.get("model_path") else " (the default model)"
     n_hold = {k: sum(r[k]["holds"] == "yes" for r in rows) for k in SETS}
     n_rows = {k: sum(r[k]["holds"] != "n/a" for r in rows) for k in SETS}
     lines = [
         "# synstand reproduce: the paper's claims, recomputed",
         "",
-        f"Trials: {summary['trials_source']}. Model `{summary['model']}` (engine {summary['engine_version']}), postural delay "
+        f"Trials: {summary['trials_source']}. Model `{summary['model']}`{model_file}, engine {summary['engine_version']}, postural delay "
         f"{summary['postural_delay_s'] * 1000:.0f} ms, impedance form `{summary['impedance_form']}`, {summary['duration_s']:g} s runs at 1 ms (RK4). "
         f"{'Quick mode (fewer trials and NMF restarts: for tests, not for conclusions). ' if summary['quick'] else ''}"
         f"Whole run {summary['wall_time_s']:.1f} s.",
@@ -595,8 +664,8 @@ def write_report(path: Path, summary: Mapping[str, Any], rows: Sequence[Mapping[
         lines += [f"> **Synthetic trials.** {SYNTHETIC_NOTE}", ""]
     lines += [
         "Two synergy sets drive the same default model: the set **extracted** here from the trials (the paper's chain: EMG → inverse "
-        "dynamics → eq. (15) → NMF → trapezoids) and the default model's **nominal** set (models/nominal_synergies.toml, derived from "
-        "the reference motion by `synstand.nominal`). Every number below is computed by this run (results.json); the criterion column "
+        "dynamics → eq. (15) → NMF → trapezoids) and the model's own **nominal** set (for the default model: models/nominal_synergies.toml, "
+        "derived from the reference motion by `synstand.nominal`). Every number below is computed by this run (results.json); the criterion column "
         "says how a qualitative claim was judged.",
         "",
         "## Claims",
@@ -642,6 +711,27 @@ def write_report(path: Path, summary: Mapping[str, Any], rows: Sequence[Mapping[
                   "Fig. 8 claims with this set: " + "; ".join(f"{k} **{c['holds']}**" for k, c in (
                       ("−100 fails", cells["m100_fails"]), ("the others stand", cells["others"]), ("−50 momentum", cells["m50"]),
                       ("+50 stabilisation", cells["p50"]))) + ".", ""]
+    sw = summary.get("swap_diagnostic") or {}
+    if sw:
+        names = [run_name(d) for d in D3_S]
+        lines += ["Which trapezoid matters: the extracted set with **one** synergy's trapezoid replaced by its sampled pattern "
+                  "(files in `diagnostic/`), label per δ3:", "",
+                  "| sampled instead of its trapezoid | " + " | ".join(f"{int(round(d * 1000)):+d} ms" for d in D3_S) + " |",
+                  "|---|" + "---|" * len(D3_S)]
+        base_row = {n: summary["sets"]["extracted"]["runs"][n]["label"] for n in names}
+        lines.append("| none (the extracted set) | " + " | ".join(base_row[n] for n in names) + " |")
+        lines += [f"| {j} | " + " | ".join(v[n] for n in names) + " |" for j, v in sw.items()]
+        lines.append("")
+    sc = summary.get("sweep_check") or {}
+    if sc:
+        if sc.get("ran"):
+            lines += ["## Cross-check with the sweep engine", "",
+                      f"The nominal set's {sc['points']} Fig. 8 points run through `synstand.sweep` (`{sc['spec']}` → `{sc['dir']}/`, "
+                      f"ready for `synstand map {sc['dir']} --x synergy.3.onset_shift_s`): "
+                      + ("label, strategy, seat-off time and max CoM height identical to the direct simulations."
+                         if sc["agrees"] else "**differences**: " + "; ".join(sc["differences"])), ""]
+        else:
+            lines += ["## Cross-check with the sweep engine", "", f"Not run: {sc.get('error')}", ""]
     lines += ["## Recordings", ""]
     if summary.get("recordings"):
         lines += [f"- `{p}`: the {k} set's five Fig. 8 runs overlaid (open with `synstand view {p}`)" for k, p in summary["recordings"].items()]
