@@ -212,7 +212,8 @@ def fig8(path: Path, key: str, set_runs: Any, summary: Mapping[str, Any]) -> Pat
         sa.set_ylim(-0.2, 1.9)
         sa.set_yticks([])
         sa.set_xticks([])
-        sa.set_title(f"δ3 = {d * 1000:+.0f} ms: {o.label}, strategy {o.strategy}, x_CoM at lift-off "
+        later = f" (falls {o.fall_direction} later)" if o.label == "stood_up" and not o.stays_up else ""
+        sa.set_title(f"δ3 = {d * 1000:+.0f} ms: {o.label}{later}, strategy {o.strategy}, x_CoM at lift-off "
                      f"{o.metrics.get('com_x_at_lift_off_m', float('nan')):+.3f} m (x: CoM; green: support area; brown: seat)", fontsize=9)
     fig.suptitle(f"Fig. 8: onset of synergy {set_runs.shifted} shifted by δ3, {key} synergies", fontsize=10)
     return _save(fig, path)
