@@ -25,7 +25,11 @@ def test_inverse_dynamics_recovers_the_forward_simulation_torques(model, run):
     assert np.max(np.abs(idd.force_floor - run.force_floor)) <= 1e-6
 
 
-def test_closed_loop_torque_matches_the_simulated_impedance(model, run):
+def test_closed_loop_torque_matches_the_simulated_impedance():
+    # the own-posture form: its torque depends on the body's own path only, so the closed-loop
+    # torque along a simulated path must equal the simulated impedance torque
+    model = synstand.Model.variant("own_posture")
+    run = synstand.simulate(model, duration_s=2.0).trajectory
     tau = inverse.closed_loop_torque(model, run.t, run.q, run.qd)
     peak = np.abs(run.torque_impedance).max()
     # the RK4 θ_slow state and the exact piecewise-linear integration differ by O(h²)

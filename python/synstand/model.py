@@ -30,6 +30,11 @@ class InverseDynamics:
     force_floor: np.ndarray  # ground reaction on the fixed feet, (T, 2) or (2,), N
 
 
+def _vec(a: Any) -> np.ndarray:
+    """A contiguous float64 array (the core reads arrays in place)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 def _frames(a: Any, name: str) -> tuple[np.ndarray, bool]:
     x = np.ascontiguousarray(a, dtype=np.float64)
     single = x.ndim == 1
@@ -55,6 +60,15 @@ class Model:
     @classmethod
     def from_toml(cls, path: str | Path) -> Model:
         return cls(_core.Model.from_toml(str(path)))
+
+    @classmethod
+    def variant(cls, name: str) -> Model:
+        """A named variant of the default model: `models/<name>.toml` (own_posture, paper_literal)."""
+        path = MODELS_DIR / f"{name}.toml"
+        if not path.is_file():
+            known = sorted(p.stem for p in MODELS_DIR.glob("*.toml") if p.stem not in ("default",) and not p.stem.endswith("synergies"))
+            raise _core.SynstandError(f"model variant '{name}' not found: known variants {known}")
+        return cls.from_toml(path)
 
     def replace(self, changes: Mapping[str, float | bool | str]) -> Model:
         """A copy with parameters changed by dotted path, e.g. {"chair.height_m": 0.5}."""
@@ -113,19 +127,17 @@ class Model:
 
     # Rigid-body dynamics (no muscles, passive terms or chair) -------------------------------
     def mass_matrix(self, q: Any) -> np.ndarray:
-        return self._m.mass_matrix(np.asarray(q, dtype=np.float64))
+        return self._m.mass_matrix(_vec(q))
 
     def bias_forces(self, q: Any, qd: Any) -> np.ndarray:
         """h(θ, θ̇) + g(θ), so that M q̈ + bias = τ."""
-        return self._m.bias_forces(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64))
+        return self._m.bias_forces(_vec(q), _vec(qd))
 
     def rigid_forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
-        f = np.asarray
-        return self._m.rigid_forward_dynamics(f(q, dtype=np.float64), f(qd, dtype=np.float64), f(tau, dtype=np.float64))
+        return self._m.rigid_forward_dynamics(_vec(q), _vec(qd), _vec(tau))
 
     def rigid_inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
-        f = np.asarray
-        return self._m.rigid_inverse_dynamics(f(q, dtype=np.float64), f(qd, dtype=np.float64), f(qdd, dtype=np.float64))
+        return self._m.rigid_inverse_dynamics(_vec(q), _vec(qd), _vec(qdd))
 
     # Full model ---------------------------------------------------------------------------
     def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> InverseDynamics:
@@ -162,7 +174,7 @@ class Model:
 
     def energy(self, q: Any, qd: Any) -> tuple[float, float]:
         """(kinetic, potential) energy of the rigid chain, J."""
-        return self._m.energy(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64))
+        return self._m.energy(_vec(q), _vec(qd))
 
     @property
     def core(self) -> _core.Model:

@@ -29,6 +29,7 @@ from scipy.optimize import least_squares
 from sklearn.decomposition import NMF
 
 from synstand import _core
+from synstand.inverse import closed_loop_torque
 from synstand.model import Model
 from synstand.reference_design import DesignTargets, ReferenceDesign
 
@@ -55,25 +56,6 @@ def reference_motion(model: Model, targets: DesignTargets = DesignTargets()):
     t = np.round(np.arange(0.0, targets.duration_s + 1e-9, REF_DT_S), 6)
     q, qd, qdd = design.evaluate(x, t)
     return t, q, qd, qdd
-
-
-def impedance_along(model: Model, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """τ_imp the closed loop produces when the body follows (q, qd) exactly."""
-    form = dict(model.choices())["impedance.form"]
-    if form != "own_posture":
-        return np.zeros_like(q)  # `reference`: zero on the reference; `none`: off
-    k = np.array([model.get(f"impedance.stiffness_nm_per_rad.{j}") for j in JOINTS])
-    b = np.array([model.get(f"impedance.damping_nms_per_rad.{j}") for j in JOINTS])
-    tc = model.get("impedance.posture_time_constant_s")
-    # θ_slow' = (θ − θ_slow)/T, integrated exactly for piecewise-linear θ on the fine grid.
-    slow = np.empty_like(q)
-    slow[0] = q[0]
-    for i in range(1, len(t)):
-        h = t[i] - t[i - 1]
-        a = np.exp(-h / tc)
-        dq = (q[i] - q[i - 1]) / h
-        slow[i] = q[i] - dq * tc + (slow[i - 1] - q[i - 1] + dq * tc) * a
-    return -k * (q - slow) - b * qd
 
 
 # Template EMG for eq. (15)'s m̂ where no recording exists: muscle activity of sit-to-stand
@@ -223,7 +205,7 @@ def refit(model: Model, t, q, qd, tau_target, W, traps, effort_weight=0.02, torq
 def derive(model: Model, n_synergies: int = 4, seed: int = 0, reference=None, prior_weight: float = 0.3) -> Fit:
     t, q, qd, qdd = reference_motion(model) if reference is None else reference
     inv = model.inverse_dynamics(q, qd, qdd)
-    tau_fb = impedance_along(model, t, q, qd)
+    tau_fb = closed_loop_torque(model, t, q, qd)
     tau_target = inv.torque - tau_fb
     t_seat_off = t[np.flatnonzero(inv.force_chair[:, 1] <= 0.0)[0]]
     step = int(round(0.01 / REF_DT_S))  # NMF and fits on 10 ms samples
