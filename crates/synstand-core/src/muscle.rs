@@ -33,9 +33,12 @@ pub fn force_velocity(v_norm: f64) -> f64 {
 }
 
 /// Passive elastic force over F_max, eq. (8).
+/// e^5, the normaliser of eq. (8).
+const E5: f64 = 148.413_159_102_576_6;
+
 #[inline]
 pub fn passive_elastic(l_norm: f64, law: PassiveLaw) -> f64 {
-    let e5 = (5.0f64).exp();
+    let e5 = E5;
     match law {
         PassiveLaw::Continuous => {
             if l_norm <= 1.0 {

@@ -13,8 +13,10 @@ pub fn joint_resistance(r: &Resistance, q: &Vec4, qd: &Vec4) -> Vec4 {
     let b = r.damping_nms_per_rad.arr();
     let (k, a) = (r.limit_stiffness_nm, r.limit_exponent_per_rad);
     let mut d = Vec4::zeros();
+    // e^x below e^-40 (≈ 4e-18) is dropped: below the rounding of any torque it is added to.
+    let soft = |x: f64| if x < -40.0 { 0.0 } else { x.exp() };
     for j in 0..4 {
-        let limits = k * ((a * (q[j] - hi[j])).exp() - (a * (lo[j] - q[j])).exp());
+        let limits = k * (soft(a * (q[j] - hi[j])) - soft(a * (lo[j] - q[j])));
         let damping = if j < 3 {
             b[j] * qd[j]
         } else {

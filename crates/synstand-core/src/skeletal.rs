@@ -93,8 +93,10 @@ impl Chain {
     pub fn kinematics(&self, q: &Vec4, qd: &Vec4) -> Kinematics {
         let phi = self.a * q;
         let phid = self.a * qd;
-        let sin = phi.map(f64::sin);
-        let cos = phi.map(f64::cos);
+        let (mut sin, mut cos) = (Vec4::zeros(), Vec4::zeros());
+        for a in 0..4 {
+            (sin[a], cos[a]) = phi[a].sin_cos();
+        }
         let l = &self.length;
         let hip = self.ankle + Vec2::new(l[0] * sin[0] + l[1] * sin[1], l[0] * cos[0] + l[1] * cos[1]);
         let hip_vel = Vec2::new(
