@@ -18,9 +18,14 @@ $(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates
 
 setup: $(STAMP)
 
-## The main job: the paper's Fig. 8 experiment (δ3 ∈ {−100, −50, 0, 50, 100} ms).
+## The main job: the paper's Fig. 8 experiment (δ3 ∈ {−100, −50, 0, 50, 100} ms) with the
+## default model's nominal synergies (table, out/fig8_*.parquet, out/paper_fig8.rrd); then the
+## whole study: reference subject → C3D → extraction → Fig. 8 with the extracted synergies →
+## figures, claims table and recordings in out/reproduce/report.md.
 demo: setup
 	$(BIN)/synstand fig8 sweeps/paper_fig8.toml --out out
+	$(BIN)/synstand reproduce --out out/reproduce
+	$(BIN)/synstand fig8 sweeps/paper_fig8.toml --synergies out/reproduce/synergies.toml --out out/extracted --no-rrd
 
 ## Every test: Rust (cargo test) and Python (pytest).
 test: setup test-rust test-python
