@@ -14,32 +14,13 @@ from rich.table import Table
 
 from synstand import _core
 from synstand.model import Model
-from synstand.simulate import Result, simulate
+from synstand.simulate import simulate, trajectory_frame
 
 JOINTS = _core.JOINT_NAMES
 
 
 def _load_model(path: str | None) -> Model:
     return Model.from_toml(path) if path else Model.default()
-
-
-def trajectory_frame(result: Result) -> pl.DataFrame:
-    """One run's trajectory as a flat table (one column per joint / muscle / synergy / axis)."""
-    tr = result.trajectory
-    cols: dict[str, np.ndarray] = {"t_s": tr.t}
-    for name, unit in (("q", "rad"), ("qd", "radps"), ("reference_q", "rad"), ("torque_muscle", "nm"),
-                       ("torque_postural", "nm"), ("torque_impedance", "nm"), ("torque_resistance", "nm")):
-        arr = getattr(tr, name)
-        for k, j in enumerate(JOINTS):
-            cols[f"{name}_{j}_{unit}"] = arr[:, k]
-    for i, m in enumerate(_core.MUSCLE_NAMES):
-        cols[f"activation_{m}"] = tr.activation[:, i]
-    for j in range(tr.synergy_activation.shape[1]):
-        cols[f"synergy_{j + 1}"] = tr.synergy_activation[:, j]
-    for name in ("force_chair", "force_floor"):
-        cols[f"{name}_x_n"], cols[f"{name}_y_n"] = getattr(tr, name)[:, 0], getattr(tr, name)[:, 1]
-    cols["com_x_m"], cols["com_y_m"] = tr.com[:, 0], tr.com[:, 1]
-    return pl.DataFrame(cols)
 
 
 def _fmt(v: float, digits: int = 3) -> str:

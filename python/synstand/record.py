@@ -52,7 +52,7 @@ import rerun.blueprint as rrb
 
 from synstand import _core
 from synstand.model import Model
-from synstand.simulate import Result, simulate
+from synstand.simulate import Result, simulate, trajectory_frame  # noqa: F401 (re-exported)
 
 APPLICATION_ID = "synstand"
 TIMELINE = "sim_time"
@@ -761,30 +761,6 @@ def record_sweep(sweep_dir: str | Path, where: str | None, out: str | Path, *, l
     title = f"sweep {sec.get('name', d.name)}: {len(runs)} of {n_matched} matching rows" + (f" where {where}" if where else "")
     path = write_runs(out, runs, stride=stride, title=title, params=params, strategy_map=smap)
     return SweepRecording(path, n_matched, len(runs), [r[0] for r in runs])
-
-
-def trajectory_frame(result: Result):
-    """The trajectory as a Polars DataFrame, one row per frame: t, q_<joint>, qd_<joint>,
-    qdd_<joint>, reference_q_<joint>, reference_qd_<joint>, synergy_<j>, activation_<muscle>,
-    torque_<kind>_<joint>, force_chair_x/y, force_floor_x/y, com_x/y (SI units, radians)."""
-    import polars as pl
-
-    tr = result.trajectory
-    if tr is None:
-        raise _core.SynstandError("this result has no trajectory: simulate with record=True")
-    cols: dict[str, np.ndarray] = {"t": tr.t}
-    for f in ("q", "qd", "qdd", "reference_q", "reference_qd"):
-        a = getattr(tr, f)
-        cols.update({f"{f}_{j}": a[:, k] for k, j in enumerate(JOINTS)})
-    cols.update({f"synergy_{j + 1}": tr.synergy_activation[:, j] for j in range(tr.synergy_activation.shape[1])})
-    cols.update({f"activation_{m}": tr.activation[:, i] for i, m in enumerate(MUSCLES)})
-    for kind in ("muscle", "postural", "impedance", "resistance"):
-        a = getattr(tr, f"torque_{kind}")
-        cols.update({f"torque_{kind}_{j}": a[:, k] for k, j in enumerate(JOINTS)})
-    for f in ("force_chair", "force_floor", "com"):
-        a = getattr(tr, f)
-        cols.update({f"{f}_x": a[:, 0], f"{f}_y": a[:, 1]})
-    return pl.DataFrame({k: np.ascontiguousarray(v, dtype=np.float64) for k, v in cols.items()})
 
 
 # --------------------------------------------------------------------------------------------

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 from synstand import _core
 from synstand.model import Model
+
+if TYPE_CHECKING:
+    import polars as pl
 
 TRAJECTORY_FIELDS = (
     "t", "q", "qd", "qdd", "reference_q", "reference_qd", "synergy_activation", "activation",
@@ -96,3 +99,27 @@ def simulate(
         record,
     )
     return Result(Trajectory(**traj) if traj is not None else None, Outcome.from_dict(outcome))
+
+
+def trajectory_frame(result: Result) -> "pl.DataFrame":
+    """The trajectory as a Polars DataFrame, one row per frame: t, q_<joint>, qd_<joint>,
+    qdd_<joint>, reference_q_<joint>, reference_qd_<joint>, synergy_<j>, activation_<muscle>,
+    torque_<kind>_<joint>, force_chair_x/y, force_floor_x/y, com_x/y (SI units, radians)."""
+    import polars as pl
+
+    tr = result.trajectory
+    if tr is None:
+        raise _core.SynstandError("this result has no trajectory: simulate with record=True")
+    cols: dict[str, np.ndarray] = {"t": tr.t}
+    for f in ("q", "qd", "qdd", "reference_q", "reference_qd"):
+        a = getattr(tr, f)
+        cols.update({f"{f}_{j}": a[:, k] for k, j in enumerate(_core.JOINT_NAMES)})
+    cols.update({f"synergy_{j + 1}": tr.synergy_activation[:, j] for j in range(tr.synergy_activation.shape[1])})
+    cols.update({f"activation_{m}": tr.activation[:, i] for i, m in enumerate(_core.MUSCLE_NAMES)})
+    for kind in ("muscle", "postural", "impedance", "resistance"):
+        a = getattr(tr, f"torque_{kind}")
+        cols.update({f"torque_{kind}_{j}": a[:, k] for k, j in enumerate(_core.JOINT_NAMES)})
+    for f in ("force_chair", "force_floor", "com"):
+        a = getattr(tr, f)
+        cols.update({f"{f}_x": a[:, 0], f"{f}_y": a[:, 1]})
+    return pl.DataFrame({k: np.ascontiguousarray(v, dtype=np.float64) for k, v in cols.items()})
