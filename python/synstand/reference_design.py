@@ -1,12 +1,15 @@
 """Design of the reference subject's sit-to-stand motion (MODEL.md "The reference subject's motion").
 
-The motion is a smooth quintic B-spline per joint from the seated equilibrium (at rest) to
-quiet standing (at rest), whose control points minimise the muscle effort Σ m² of the static
-optimisation (eq. 15 with m̂ = 0) along the motion, with soft targets from the
-sit-to-stand literature (Schenkman 1990; Riley 1991; Kawagoe 1993; Yoshioka 2007) as MODEL.md
-states them: seat-off at ≈ 35–45 % of the movement, peak hip flexion 100–115°, peak
-dorsiflexion 15–25° after seat-off, standing CoM ≈ 5 cm in front of the ankle. Hand-keyframed
-motions are infeasible for TA (MODEL.md findings), hence the optimisation.
+Each joint moves from the seated equilibrium to a peak and on to quiet standing in two
+minimum-jerk strokes (Flash & Hogan 1985), at rest at both ends and at the peak. The 16
+stroke times and peak angles minimise the muscle effort Σ m² of the static optimisation
+(eq. 15 with m̂ = 0; a torque miss is penalised) along the motion, with soft targets from
+the sit-to-stand literature (Schenkman 1990; Riley 1991; Kawagoe 1993; Yoshioka 2007) as
+MODEL.md states them: seat-off at ≈ 35–45 % of the movement with the CoM just behind the
+heel, peak hip flexion 100–115°, peak dorsiflexion 15–25° after seat-off, trunk lean 40–50°,
+standing CoM ≈ 5 cm in front of the ankle. Hand-keyframed motions are infeasible for the
+dorsiflexors (MODEL.md findings), hence the optimisation. Nelder–Mead from a fixed start:
+deterministic.
 """
 
 from __future__ import annotations
@@ -14,37 +17,28 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline, PchipInterpolator
-from scipy.optimize import least_squares
+from scipy.optimize import minimize
 
 from synstand import _core
 from synstand.model import Model
-
-DEGREE = 5
-N_CTRL = 14  # control points per joint (3 fixed at each end: rest at start and end)
 
 
 @dataclass(frozen=True)
 class DesignTargets:
     t_start_s: float = 0.3  # seated at rest before (MODEL.md prototype: sit 0–0.3 s)
-    t_end_s: float = 2.3  # movement ≈ 2.0 s (MODEL.md: 1.7–2.3 s)
+    t_end_s: float = 2.5  # latest end of the movement (MODEL.md: 1.7–2.3 s of movement)
     duration_s: float = 3.0
-    seat_off_fraction: tuple[float, float] = (0.35, 0.45)  # of the movement
+    seat_off_s: tuple[float, float] = (1.0, 1.2)  # ≈ 35–45 % of a ≈ 2 s movement
+    seat_off_com_x_m: float = -0.09  # CoM just behind the heel edge (−0.10 m) at seat-off
     hip_peak_rad: tuple[float, float] = (1.75, 2.0)  # 100–115°
     ankle_peak_rad: tuple[float, float] = (0.26, 0.44)  # 15–25°, after seat-off
-    stand_com_x_m: float = 0.05  # quiet standing CoM in front of the ankle (MODEL.md: 4–6 cm)
     trunk_lean_peak_rad: tuple[float, float] = (0.70, 0.87)  # HAT 40–50° from vertical
-    seat_off_com_x_m: float = -0.09  # CoM just behind the heel edge at seat-off; TA's ≈ 72 N·m caps the static ankle moment at ≈ −0.094 m
-
-
-def _knots(t0: float, t1: float) -> np.ndarray:
-    inner = np.linspace(t0, t1, N_CTRL - DEGREE + 1)
-    return np.concatenate([[t0] * DEGREE, inner, [t1] * DEGREE])
+    stand_com_x_m: float = 0.05  # quiet standing CoM in front of the ankle (MODEL.md: 4–6 cm)
 
 
 def standing_posture(model: Model, com_x_m: float) -> np.ndarray:
     """Quiet standing: knee, hip and trunk straight, the ankle dorsiflexed so that the CoM is
-    `com_x_m` in front of the ankle."""
+    `com_x_m` in front of the ankle (bisection)."""
     lo, hi = 0.0, 0.2
     for _ in range(60):
         mid = 0.5 * (lo + hi)
@@ -55,94 +49,82 @@ def standing_posture(model: Model, com_x_m: float) -> np.ndarray:
     return np.array([0.5 * (lo + hi), 0.0, 0.0, 0.0])
 
 
+def min_jerk(t: np.ndarray, t0: float, t1: float, y0: float, y1: float):
+    """Minimum-jerk stroke from y0 at t0 to y1 at t1, at rest at both ends: (y, ẏ, ÿ)."""
+    d = t1 - t0
+    s = np.clip((t - t0) / d, 0.0, 1.0)
+    inside = (t > t0) & (t < t1)
+    dy = y1 - y0
+    y = y0 + dy * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    yd = dy * (30 * s**2 - 60 * s**3 + 30 * s**4) / d * inside
+    ydd = dy * (60 * s - 180 * s**2 + 120 * s**3) / d**2 * inside
+    return y, yd, ydd
+
+
+# Start of the search: per joint (flexion start, peak time, extension end, peak angle).
+X0 = np.array([
+    0.30, 1.30, 2.30, 0.30,  # ankle
+    0.30, 1.00, 2.20, 1.72,  # knee
+    0.30, 1.10, 2.20, 2.00,  # hip
+    0.30, 1.10, 2.30, 0.20,  # trunk
+])
+
+
 class ReferenceDesign:
-    def __init__(self, model: Model, targets: DesignTargets = DesignTargets(), dt_s: float = 0.01):
+    def __init__(self, model: Model, targets: DesignTargets = DesignTargets(), dt_s: float = 0.02):
         self.model = model
         self.tg = targets
-        self.q_start = np.array([model.get(f"initial.q_rad.{j}") for j in ("ankle", "knee", "hip", "trunk")])
+        self.q_start = np.array([model.get(f"initial.q_rad.{j}") for j in _core.JOINT_NAMES])
         self.q_end = standing_posture(model, targets.stand_com_x_m)
-        self.knots = _knots(targets.t_start_s, targets.t_end_s)
-        self.t = np.arange(targets.t_start_s, targets.t_end_s + 1e-9, dt_s)
-        n_free = N_CTRL - 6
-        self.n_free = n_free
-        # Initial guess: keyframes shaped on the literature (MODEL.md), PCHIP through them,
-        # sampled at the control points' Greville abscissae.
-        t0, t1 = targets.t_start_s, targets.t_end_s
-        span = t1 - t0
-        t_so = t0 + 0.4 * span
-        keys_t = [t0, t_so - 0.05 * span, t_so, t_so + 0.15 * span, t1 - 0.05 * span, t1]
-        keys = np.array([
-            [self.q_start[0], 0.26, 0.28, 0.33, 0.08, self.q_end[0]],
-            [self.q_start[1], 1.74, 1.73, 1.00, 0.05, self.q_end[1]],
-            [self.q_start[2], 2.02, 2.05, 1.20, 0.05, self.q_end[2]],
-            [self.q_start[3], 0.20, 0.22, 0.10, 0.01, self.q_end[3]],
-        ])
-        greville = np.array([self.knots[i + 1 : i + 1 + DEGREE].mean() for i in range(N_CTRL)])[3:-3]
-        guess = np.stack([PchipInterpolator(keys_t, keys[k])(greville) for k in range(4)])
-        self.t_seat_off_s = t_so
-        self.x0 = guess.ravel()
+        self.t = np.arange(0.0, targets.duration_s + 1e-9, dt_s)
 
-    def control_points(self, x: np.ndarray) -> np.ndarray:
-        free = x.reshape(4, self.n_free)
-        c = np.empty((4, N_CTRL))
-        for k in range(4):
-            c[k] = np.concatenate([[self.q_start[k]] * 3, free[k], [self.q_end[k]] * 3])
-        return c
+    def strokes(self, x: np.ndarray) -> np.ndarray:
+        """(4, 4) stroke parameters, kept in order and inside the movement window."""
+        p = np.asarray(x, dtype=float).reshape(4, 4).copy()
+        p[:, 0] = np.clip(p[:, 0], self.tg.t_start_s, self.tg.t_end_s - 0.2)
+        p[:, 1] = np.clip(p[:, 1], p[:, 0] + 0.1, self.tg.t_end_s - 0.1)
+        p[:, 2] = np.clip(p[:, 2], p[:, 1] + 0.1, self.tg.t_end_s)
+        return p
 
-    def evaluate(self, x: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        c = self.control_points(x)
-        q, qd, qdd = (np.empty((len(t), 4)) for _ in range(3))
-        tc = np.clip(t, self.tg.t_start_s, self.tg.t_end_s)
-        inside = (t >= self.tg.t_start_s) & (t <= self.tg.t_end_s)
-        for k in range(4):
-            sp = BSpline(self.knots, c[k], DEGREE)
-            q[:, k] = sp(tc)
-            qd[:, k] = np.where(inside, sp.derivative(1)(tc), 0.0)
-            qdd[:, k] = np.where(inside, sp.derivative(2)(tc), 0.0)
+    def evaluate(self, x: np.ndarray, t: np.ndarray):
+        """(q, qd, qdd), each (T, 4), at times t."""
+        q, qd, qdd = (np.zeros((len(t), 4)) for _ in range(3))
+        for k, (ts, tp, te, peak) in enumerate(self.strokes(x)):
+            a = min_jerk(t, ts, tp, self.q_start[k], peak)
+            b = min_jerk(t, tp, te, 0.0, self.q_end[k] - peak)
+            q[:, k], qd[:, k], qdd[:, k] = a[0] + b[0], a[1] + b[1], a[2] + b[2]
         return q, qd, qdd
 
-    def effort(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def effort(self, q, qd, qdd):
+        """Static optimisation along (q, qd, qdd): activations, torque miss, chair force."""
         inv = self.model.inverse_dynamics(q, qd, qdd)
         b_map, tau_pe = self.model.muscle_torque_map(q, qd)
         n = len(q)
-        m, residual, _ = _core.solve_activation_frames(
-            b_map, inv.torque - tau_pe, np.zeros((n, 12)), np.ones(12), np.zeros(12), np.ones(12)
-        )
-        return m, residual, inv.force_chair
+        m, miss, _ = _core.solve_activation_frames(b_map, inv.torque - tau_pe, np.zeros((n, 12)), np.ones(12), np.zeros(12), np.ones(12))
+        return m, miss, inv.force_chair
 
-    def residuals(self, x: np.ndarray) -> np.ndarray:
-        """Least-squares residuals: effort, torque miss, and the literature's soft targets."""
+    def cost(self, x: np.ndarray) -> float:
         tg = self.tg
         q, qd, qdd = self.evaluate(x, self.t)
-        m, miss, _ = self.effort(q, qd, qdd)
-        sdt = np.sqrt(self.t[1] - self.t[0])
-        span = tg.t_end_s - tg.t_start_s
-        t_so = tg.t_start_s + 0.5 * (tg.seat_off_fraction[0] + tg.seat_off_fraction[1]) * span
-        pts = self.model.joint_positions(q)
-        hip_x, hip_y = pts[:, 2, 0], pts[:, 2, 1]
-        h = self.model.get("chair.height_m")
-        before = self.t < tg.t_start_s + tg.seat_off_fraction[0] * span
-        after = self.t > tg.t_start_s + tg.seat_off_fraction[1] * span
-        seated = self.t < t_so
-        i_so = int(np.argmin(np.abs(self.t - t_so)))
-        lean = q[:, 0] - q[:, 1] + q[:, 2] + q[:, 3]
-        r = [
-            sdt * m.ravel(),
-            30.0 * sdt * np.clip(miss, -1e4, 1e4).ravel(),
-            100.0 * np.maximum(hip_y[before] - (h - 0.005), 0.0),
-            100.0 * np.maximum(h + 0.005 - hip_y[after], 0.0),
-            100.0 * np.maximum(hip_x[seated] - (self.model.get("chair.seat_x_max_m") - 0.02), 0.0),
-            [30.0 * (self.model.com(q[i_so])[0] - tg.seat_off_com_x_m)],
-            [10.0 * _band(q[:, 2].max(), tg.hip_peak_rad)],
-            [10.0 * _band(q[i_so:, 0].max(), tg.ankle_peak_rad)],
-            [10.0 * _band(lean.max(), tg.trunk_lean_peak_rad)],
-            0.05 * np.diff(self.control_points(x), n=2, axis=1).ravel(),
-        ]
-        return np.concatenate([np.asarray(v, dtype=float).ravel() for v in r])
+        m, miss, f_chair = self.effort(q, qd, qdd)
+        dt = self.t[1] - self.t[0]
+        j = np.sum(m**2) * dt + 30.0 * np.sum(np.minimum(miss**2, 1e8)) * dt
+        off = np.flatnonzero(f_chair[:, 1] <= 0.0)
+        i = off[0] if len(off) else len(self.t) - 1
+        pen = 100.0 * _band(self.t[i], tg.seat_off_s) ** 2
+        pen += 300.0 * (self.model.com(q[i])[0] - tg.seat_off_com_x_m) ** 2
+        lean = (q[:, 0] - q[:, 1] + q[:, 2] + q[:, 3]).max()
+        pen += 30.0 * _band(lean, tg.trunk_lean_peak_rad) ** 2
+        pen += 30.0 * _band(q[:, 2].max(), tg.hip_peak_rad) ** 2
+        pen += 30.0 * _band(q[i:, 0].max(), tg.ankle_peak_rad) ** 2
+        # The hip stays on the seat until seat-off (not past its front edge).
+        hip_x = self.model.joint_positions(q[: i + 1])[:, 2, 0]
+        pen += 1e3 * np.sum(np.maximum(hip_x - (self.model.get("chair.seat_x_max_m") - 0.02), 0.0) ** 2)
+        return float(j + pen)
 
-    def optimise(self, max_nfev: int = 200) -> np.ndarray:
-        res = least_squares(self.residuals, self.x0, method="trf", diff_step=1e-5, xtol=1e-12, ftol=1e-10, gtol=1e-10, max_nfev=max_nfev)
-        return res.x
+    def optimise(self, maxfev: int = 4000) -> np.ndarray:
+        r = minimize(self.cost, X0, method="Nelder-Mead", options=dict(maxiter=maxfev, maxfev=maxfev, xatol=1e-5, fatol=1e-8, adaptive=True))
+        return self.strokes(r.x).ravel()
 
 
 def _band(v: float, band: tuple[float, float]) -> float:
