@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.synstand-installed
 
-.PHONY: setup demo test test-rust test-python bench nominal clean
+.PHONY: setup demo test test-rust test-python bench bench-rss nominal clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -36,9 +36,16 @@ test-rust:
 test-python: setup
 	$(BIN)/python -m pytest -q
 
+## Benchmarks (numbers in the README): criterion, simulate vs MuJoCo, sweeps, extraction.
+## `make bench-rss` adds the 100,000-point peak-RSS sweep (several minutes).
 bench: setup
 	cargo bench -p synstand-core --bench engine
 	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_sweep.py --rss-points 0
+	$(BIN)/python benchmarks/bench_extract.py
+
+bench-rss: setup
+	$(BIN)/python benchmarks/bench_sweep.py
 
 ## Regenerate the reference motion and nominal synergies (models/), reproducibly.
 nominal: setup
