@@ -53,10 +53,6 @@ def test_generated_trials_carry_the_model_motion_and_forces(tmp_path, model):
         assert p.seat_off_s[k] == pytest.approx(float(gt[f"{name}/seat_off_s"]), abs=0.02)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known gap, reported in the issue note: on the calibrated reference motion the torque-consistent "
-    "projection leaves the truth borderline between N = 4 and 5 (ΔR² 4→5 = 0.0104 > 0.01, so the "
-    "paper's rule picks 5) and the low-energy RA synergy is recovered with cosine ≈ 0.72 at N = 4"))
 def test_full_chain_through_eq15_recovers_torque_consistent_synergies(tmp_path, model):
     """Through the eq. (15) step too: true synergies derived from the reference motion itself
     (static optimisation → NMF, N = 4), so that their drive nearly produces the motion's torques;
