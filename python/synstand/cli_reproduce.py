@@ -17,7 +17,7 @@ import click
               help="model TOML (e.g. models/own_posture.toml; default: the default model); its synergies are the nominal set")
 @click.option("--no-record", is_flag=True, help="do not write the Rerun recordings")
 def reproduce_cmd(trials_dir: Path | None, out: Path, quick: bool, seed: int, model_path: Path | None, no_record: bool) -> None:
-    """Trials → extraction → simulations → Fig. 8 sweep → figures, report.md with the paper's claims checked."""
+    """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's claims checked."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
     from rich.table import Table

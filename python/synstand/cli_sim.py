@@ -66,7 +66,7 @@ def register(group: click.Group) -> None:
     @click.option("--synergies", type=click.Path(dir_okay=False), help="synergy TOML replacing the model's nominal set")
     @click.option("--rrd/--no-rrd", default=True, show_default=True, help="also write OUT/paper_fig8.rrd (Rerun)")
     def fig8_cmd(spec: str, out_dir: str, model_path: str | None, synergies: str | None, rrd: bool) -> None:
-        """The paper's Fig. 8 experiment: shift one synergy's onset, print label, strategy and CoM metrics.
+        """The paper's Figure 8 experiment: shift one synergy's onset, print label, strategy and CoM metrics.
 
         Each run's trajectory is saved as OUT/fig8_<shift>.parquet; the table as OUT/fig8_summary.parquet.
         """
