@@ -63,12 +63,9 @@ class Model:
 
     @classmethod
     def variant(cls, name: str) -> Model:
-        """A named variant of the default model: `models/<name>.toml` (own_posture, paper_literal)."""
-        path = MODELS_DIR / f"{name}.toml"
-        if not path.is_file():
-            known = sorted(p.stem for p in MODELS_DIR.glob("*.toml") if p.stem not in ("default",) and not p.stem.endswith("synergies"))
-            raise _core.SynstandError(f"model variant '{name}' not found: known variants {known}")
-        return cls.from_toml(path)
+        """A named variant of the default model, embedded in the core like the default:
+        "own_posture" (impedance about the own posture, its own synergies), "paper_literal"."""
+        return cls(_core.Model.variant(name))
 
     def replace(self, changes: Mapping[str, float | bool | str]) -> Model:
         """A copy with parameters changed by dotted path, e.g. {"chair.height_m": 0.5}."""

@@ -10,10 +10,25 @@ use std::path::Path;
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../../../models/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 2] = [
+const EMBEDDED_FILES: [(&str, &str); 6] = [
+    ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../../models/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../../models/reference_motion.csv")),
+    ("own_posture.toml", include_str!("../../../models/own_posture.toml")),
+    ("own_posture_synergies.toml", include_str!("../../../models/own_posture_synergies.toml")),
+    ("paper_literal.toml", include_str!("../../../models/paper_literal.toml")),
 ];
+
+/// Named variants of the default model shipped with the core (models/<name>.toml).
+pub const VARIANTS: [&str; 2] = ["own_posture", "paper_literal"];
+
+fn embedded(name: &str) -> Result<Vec<u8>> {
+    EMBEDDED_FILES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| text.as_bytes().to_vec())
+        .ok_or_else(|| ModelError::Io { path: name.into(), message: "not embedded in the core".into() })
+}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -83,18 +98,21 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 impl Default for Model {
     /// The repository's default model (`models/default.toml`).
     fn default() -> Self {
-        Model::from_toml_str(DEFAULT_MODEL_TOML, "models/default.toml", &|name| {
-            EMBEDDED_FILES
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(_, text)| text.as_bytes().to_vec())
-                .ok_or_else(|| ModelError::Io { path: name.into(), message: "not embedded in the default model".into() })
-        })
-        .expect("the embedded default model is valid (checked by tests)")
+        Model::from_toml_str(DEFAULT_MODEL_TOML, "models/default.toml", &embedded).expect("the embedded default model is valid (checked by tests)")
     }
 }
 
 impl Model {
+    /// A named variant of the default model, embedded at build time (`VARIANTS`).
+    pub fn variant(name: &str) -> Result<Model> {
+        if !VARIANTS.contains(&name) {
+            return Err(ModelError::invalid("variant", format!("'{name}' is not a model variant: one of {VARIANTS:?}")));
+        }
+        let file = format!("{name}.toml");
+        let text = String::from_utf8(embedded(&file)?).map_err(|_| ModelError::Parse { file: file.clone(), message: "not UTF-8 text".into() })?;
+        Model::from_toml_str(&text, &format!("models/{file}"), &embedded)
+    }
+
     /// Load a model file; data files are resolved relative to its folder.
     pub fn from_toml_file(path: &Path) -> Result<Model> {
         let text = std::fs::read_to_string(path)

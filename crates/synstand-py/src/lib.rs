@@ -60,6 +60,12 @@ impl PyModel {
         PyModel { inner: Model::default() }
     }
 
+    /// A named variant of the default model (embedded): "own_posture", "paper_literal".
+    #[staticmethod]
+    fn variant(name: &str) -> PyResult<Self> {
+        Model::variant(name).map(|inner| PyModel { inner }).map_err(err)
+    }
+
     #[staticmethod]
     fn from_toml(path: &str) -> PyResult<Self> {
         Model::from_toml_file(std::path::Path::new(path)).map(|inner| PyModel { inner }).map_err(err)

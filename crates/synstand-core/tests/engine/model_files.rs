@@ -281,3 +281,17 @@ fn sampled_patterns_load_and_validate() {
     assert_msg(&err_of(&text("0.0, -1.0", "0.1")), &["synergy.1.sampled.values[1]", "-1"]);
     assert_msg(&err_of(&text("0.0, 1.0", "0.0")), &["synergy.1.sampled", "dt_s"]);
 }
+
+#[test]
+fn embedded_variants_equal_their_files() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    for name in synstand_core::load::VARIANTS {
+        let embedded = Model::variant(name).expect("embedded variant loads");
+        let file = Model::from_toml_file(&dir.join(format!("{name}.toml"))).expect("variant file loads");
+        assert_eq!(embedded.params(), file.params(), "{name}");
+        assert_eq!(embedded.choices(), file.choices(), "{name}");
+        assert_ne!(embedded.params(), Model::default().params(), "{name} must differ from the default");
+    }
+    let err = Model::variant("nope").unwrap_err().to_string();
+    assert!(err.contains("nope") && err.contains("own_posture"), "{err}");
+}
