@@ -28,7 +28,8 @@ def test_inverse_dynamics_recovers_the_forward_simulation_torques(model, run):
 def test_closed_loop_torque_matches_the_simulated_impedance():
     # the own-posture form: its torque depends on the body's own path only, so the closed-loop
     # torque along a simulated path must equal the simulated impedance torque
-    model = synstand.Model.variant("own_posture")
+    model = synstand.Model.default()
+    assert dict(model.choices())["impedance.form"] == "own_posture"
     run = synstand.simulate(model, duration_s=2.0).trajectory
     tau = inverse.closed_loop_torque(model, run.t, run.q, run.qd)
     peak = np.abs(run.torque_impedance).max()

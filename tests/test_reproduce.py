@@ -98,6 +98,10 @@ def test_order_and_roles_come_from_the_synergy_files(out):
         w = np.stack([np.asarray(s["weights"]) for s in syn], axis=1)
         w = w / w.max(axis=0)
         names = list(synstand.MUSCLE_NAMES)
+        if w.shape[1] < len(reproduce.PAPER_ROLES):  # fewer synergies than the paper's roles
+            assert row(out, "roles")[f"{key}_holds"] == "no"
+            assert f"only {w.shape[1]} synergies" in row(out, "roles")[key]
+            continue
         ok = all(w[names.index(m), j - 1] >= 0.5 for j, ms in reproduce.PAPER_ROLES.items() for m in ms)
         assert row(out, "roles")[f"{key}_holds"] == ("yes" if ok else "no")
         assert f"RA {w[names.index('RA'), 0]:.2f}" in row(out, "roles")[key]
@@ -219,17 +223,16 @@ def test_sweep_engine_cross_check_and_trapezoid_diagnostic(out):
     assert sorted(sw) == [f"S{j + 1}" for j in range(s["sets"]["extracted"]["n_synergies"])]
     text = (out / "report.md").read_text()
     assert "Which trapezoid matters" in text
-    m = synstand.Model.default().with_synergies(out / "diagnostic" / "extracted_S4_sampled.toml")
-    assert sw["S4"]["d3_0ms"] == synstand.simulate(m, onset_shifts_s={3: 0.0}, record=False).outcome.label
+    last = f"S{s['sets']['extracted']['n_synergies']}"
+    m = synstand.Model.default().with_synergies(out / "diagnostic" / f"extracted_{last}_sampled.toml")
+    assert sw[last]["d3_0ms"] == synstand.simulate(m, onset_shifts_s={3: 0.0}, record=False).outcome.label
 
 
 def test_model_variant(out, tmp_path):
-    variant = synstand.model.MODELS_DIR / "own_posture.toml"
-    if not variant.is_file():
-        pytest.skip("no own_posture variant in models/")
+    variant = synstand.model.MODELS_DIR / "reference_impedance.toml"
     m = synstand.Model.from_toml(variant)
     rep = reproduce.run(tmp_path / "v", trials_dir=out / "trials", quick=True, record=False, model_path=variant)
-    assert rep.summary["model"] == m.name and rep.summary["impedance_form"] == "own_posture"
+    assert rep.summary["model"] == m.name and rep.summary["impedance_form"] == "reference"
     assert rep.summary["sets"]["nominal"]["onsets_s"] == pytest.approx(reproduce.synergy_onsets_s(m))
     label = synstand.simulate(m, onset_shifts_s={3: 0.0}, record=False).outcome.label
     assert rep.summary["sets"]["nominal"]["runs"]["d3_0ms"]["label"] == label

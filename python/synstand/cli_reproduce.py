@@ -14,7 +14,7 @@ import click
 @click.option("--quick", is_flag=True, help="5 trials, 2 NMF restarts, N ≤ 6, recordings at 10 ms: for tests, not for conclusions")
 @click.option("--seed", type=int, default=0, show_default=True, help="seed of the generated trials and of the NMF restarts")
 @click.option("--model", "model_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="model TOML (e.g. models/own_posture.toml; default: the default model); its synergies are the nominal set")
+              help="model TOML (e.g. models/reference_impedance.toml; default: the default model); its synergies are the nominal set")
 @click.option("--no-record", is_flag=True, help="do not write the Rerun recordings")
 def reproduce_cmd(trials_dir: Path | None, out: Path, quick: bool, seed: int, model_path: Path | None, no_record: bool) -> None:
     """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's claims checked."""

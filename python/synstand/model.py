@@ -64,7 +64,7 @@ class Model:
     @classmethod
     def variant(cls, name: str) -> Model:
         """A named variant of the default model, embedded in the core like the default:
-        "own_posture" (impedance about the own posture, its own synergies), "paper_literal"."""
+        "reference_impedance" (impedance about the reference, its own synergies), "paper_literal"."""
         return cls(_core.Model.variant(name))
 
     def replace(self, changes: Mapping[str, float | bool | str]) -> Model:

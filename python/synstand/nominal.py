@@ -34,6 +34,8 @@ from synstand.model import Model
 from synstand.reference_design import DesignTargets, ReferenceDesign
 
 JOINTS = ("ankle", "knee", "hip", "trunk")
+# Variant model files (in the models folder) → the synergy file `main` derives for each.
+VARIANT_SYNERGIES = {"reference_impedance.toml": "reference_impedance_synergies.toml"}
 REF_DT_S = 0.005
 
 
@@ -281,14 +283,16 @@ def main(argv: list[str] | None = None) -> None:
     write_synergy_toml(out / "nominal_synergies.toml", fit.W, fit.trapezoids, prov)
     update_hashes(out / "default.toml")
     print(f"wrote {out / 'reference_motion.csv'} and {out / 'nominal_synergies.toml'}")
-    # The own-posture variant: its own synergies, fitted with its impedance in the loop, on
-    # the same reference motion.
-    variant = Model.from_toml(out / "own_posture.toml")
-    vfit = derive(variant, args.synergies, args.seed, reference=(fit.t, fit.q, fit.qd, fit.qdd))
-    prov["impedance_form"] = dict(variant.choices())["impedance.form"]
-    write_synergy_toml(out / "own_posture_synergies.toml", vfit.W, vfit.trapezoids, prov)
-    update_hashes(out / "own_posture.toml", ("own_posture_synergies.toml",))
-    print(f"wrote {out / 'own_posture_synergies.toml'}")
+    # Variants with another impedance get their own synergies, fitted with that impedance in
+    # the loop, on the same reference motion.
+    for variant_file, synergy_file in VARIANT_SYNERGIES.items():
+        update_hashes(out / variant_file, (synergy_file,))  # the variant loads with its old set
+        variant = Model.from_toml(out / variant_file)
+        vfit = derive(variant, args.synergies, args.seed, reference=(fit.t, fit.q, fit.qd, fit.qdd))
+        prov["impedance_form"] = dict(variant.choices())["impedance.form"]
+        write_synergy_toml(out / synergy_file, vfit.W, vfit.trapezoids, prov)
+        update_hashes(out / variant_file, (synergy_file,))
+        print(f"wrote {out / synergy_file}")
 
 
 if __name__ == "__main__":

@@ -14,13 +14,13 @@ const EMBEDDED_FILES: [(&str, &str); 6] = [
     ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../../models/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../../models/reference_motion.csv")),
-    ("own_posture.toml", include_str!("../../../models/own_posture.toml")),
-    ("own_posture_synergies.toml", include_str!("../../../models/own_posture_synergies.toml")),
+    ("reference_impedance.toml", include_str!("../../../models/reference_impedance.toml")),
+    ("reference_impedance_synergies.toml", include_str!("../../../models/reference_impedance_synergies.toml")),
     ("paper_literal.toml", include_str!("../../../models/paper_literal.toml")),
 ];
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 2] = ["own_posture", "paper_literal"];
+pub const VARIANTS: [&str; 2] = ["reference_impedance", "paper_literal"];
 
 fn embedded(name: &str) -> Result<Vec<u8>> {
     EMBEDDED_FILES

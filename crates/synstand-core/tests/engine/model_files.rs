@@ -293,5 +293,5 @@ fn embedded_variants_equal_their_files() {
         assert_ne!(embedded.params(), Model::default().params(), "{name} must differ from the default");
     }
     let err = Model::variant("nope").unwrap_err().to_string();
-    assert!(err.contains("nope") && err.contains("own_posture"), "{err}");
+    assert!(err.contains("nope") && err.contains("reference_impedance"), "{err}");
 }
