@@ -37,16 +37,8 @@ JOINTS = ("ankle", "knee", "hip", "trunk")
 
 
 def passive(model: synstand.Model) -> synstand.Model:
-    ch = {
-        "muscle_law.strength_scale": 0.0,
-        "postural.enabled": False,
-        "impedance.form": "none",
-        "resistance.limit_stiffness_nm": 0.0,
-        "chair.enabled": False,
-        "outcome.runaway_speed_radps": 1e4,
-    }
-    ch.update({f"resistance.damping_nms_per_rad.{j}": 0.0 for j in JOINTS})
-    return model.replace(ch)
+    """No muscle force, control, impedance, resistance or chair: the rigid chain only."""
+    return model.passive_chain()
 
 
 def mjcf(model: synstand.Model) -> str:

@@ -31,16 +31,7 @@ def default_run(model):
 
 def passive(model: synstand.Model) -> synstand.Model:
     """No muscle force, control, impedance, resistance or chair: the rigid chain only."""
-    ch = {
-        "muscle_law.strength_scale": 0.0,
-        "postural.enabled": False,
-        "impedance.form": "none",
-        "resistance.limit_stiffness_nm": 0.0,
-        "chair.enabled": False,
-        "outcome.runaway_speed_radps": 1e4,
-    }
-    ch.update({f"resistance.damping_nms_per_rad.{j}": 0.0 for j in JOINTS})
-    return model.replace(ch)
+    return model.passive_chain()
 
 
 def rng_states(n: int, seed: int = 1):

@@ -71,6 +71,20 @@ class Model:
         """A copy with parameters changed by dotted path, e.g. {"chair.height_m": 0.5}."""
         return Model(self._m.replace(dict(changes)))
 
+    def passive_chain(self) -> Model:
+        """A copy that is the rigid chain only: no muscle force, postural control, impedance,
+        joint resistance or chair (for energy checks and skeleton-only benchmarks)."""
+        changes: dict[str, float | bool | str] = {
+            "muscle_law.strength_scale": 0.0,
+            "postural.enabled": False,
+            "impedance.form": "none",
+            "resistance.limit_stiffness_nm": 0.0,
+            "chair.enabled": False,
+            "outcome.runaway_speed_radps": 1e4,
+        }
+        changes.update({f"resistance.damping_nms_per_rad.{j}": 0.0 for j in _core.JOINT_NAMES})
+        return self.replace(changes)
+
     def with_synergies(self, path: str | Path) -> Model:
         """A copy driven by the synergy file at `path` (TOML, see `synstand.synergy`)."""
         p = Path(path)
