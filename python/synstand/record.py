@@ -624,17 +624,13 @@ def _sweep_spec(sweep_dir: Path) -> dict:
 
 
 def _sweep_base_model(sweep_dir: Path, spec: dict) -> Model:
-    """The sweep's base model (before its axes): from plan.json (model file + fixed [set]
-    changes, digest-checked by `synstand.sweep`), else from spec.toml, else the default."""
-    plan_path = sweep_dir / "plan.json"
-    if plan_path.is_file():
-        plan = _read_json(plan_path)
+    """The sweep's base model (before its axes): `synstand.sweep.base_model` for a sweep
+    directory (digest-checked: raises if the model changed since the sweep), else from
+    spec.toml, else the default."""
+    if (sweep_dir / "sweep.json").is_file():
         from synstand import sweep as sweep_mod
 
-        if hasattr(sweep_mod, "_model_from_plan"):
-            return sweep_mod._model_from_plan(plan)  # raises if the model changed since the sweep
-        base = Model.from_toml(plan["model_path"]) if plan.get("model_path") else Model.default()
-        return base.replace(plan["set"]) if plan.get("set") else base
+        return sweep_mod.base_model(sweep_dir)
     sec = spec.get("sweep", {}) if isinstance(spec.get("sweep"), dict) else {}
     ref = sec.get("model")
     base = Model.default()
