@@ -7,6 +7,7 @@ use crate::skeletal::{Chain, Kinematics, Vec2, Vec4};
 /// The chair force on the hip (world frame, N). Contact while the hip is below the seat
 /// height H and above the seat (x in [seat_x_min, seat_x_max]).
 /// Vertical: F_y = max(0, k (H − y_hip) − c ẏ_hip). Horizontal: F_x = −c_x ẋ_hip, |F_x| ≤ μ F_y.
+#[inline(always)]
 pub fn chair_force(c: &Chair, k: &Kinematics) -> Vec2 {
     let (x, y) = (k.hip.x, k.hip.y);
     if !c.enabled || y >= c.height_m || x < c.seat_x_min_m || x > c.seat_x_max_m {
@@ -19,6 +20,7 @@ pub fn chair_force(c: &Chair, k: &Kinematics) -> Vec2 {
 }
 
 /// Φ as joint torques (Jᵀ F at the hip), and the force itself.
+#[inline(always)]
 pub fn chair_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, Vec2) {
     let f = chair_force(c, k);
     if f == Vec2::zeros() {

@@ -59,7 +59,41 @@ pub struct Outputs {
 }
 
 /// dx/dt at (t, x). Returns None if the mass matrix is not positive definite (a non-finite state).
+///
+/// Runs the AVX2 build of the same code where the CPU has AVX2 (the muscle and resistance
+/// loops then take four lanes per instruction). Both builds give bitwise the same result:
+/// the code uses no fused multiply-add (Rust never contracts a·b + c) and every other
+/// operation (add, mul, div, sqrt, bit operations) is correctly rounded in both
+/// (`derivative_portable` is the baseline build, for the test of that).
 pub fn derivative(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { derivative_avx2(e, delay, t, x, out) };
+    }
+    derivative_portable(e, delay, t, x, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    use std::sync::OnceLock;
+    static AVX2: OnceLock<bool> = OnceLock::new();
+    *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2"))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn derivative_avx2(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
+    derivative_body(e, delay, t, x, out)
+}
+
+/// The baseline (no AVX2) build of `derivative`.
+pub fn derivative_portable(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
+    derivative_body(e, delay, t, x, out)
+}
+
+#[inline(always)]
+fn derivative_body(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
     let m = &e.model;
     let (q, qd, integral, filtered, q_slow) = (part(x, 0), part(x, 1), part(x, 2), part(x, 3), part(x, 4));
 

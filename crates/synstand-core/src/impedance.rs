@@ -11,6 +11,7 @@ use crate::skeletal::Vec4;
 /// own_posture: τ = −K (θ − θ_slow) − B θ̇, θ̇_slow = (θ − θ_slow)/T (the body's own posture,
 ///   low-passed with time constant T): stiffness about the recent posture, no reference.
 /// reference:   τ = −K (θ − θ̂(t)) − B (θ̇ − θ̂̇(t)).
+#[inline(always)]
 pub fn impedance_torque(im: &Impedance, q: &Vec4, qd: &Vec4, q_slow: &Vec4, q_ref: &Vec4, qd_ref: &Vec4) -> (Vec4, Vec4) {
     let k = Vec4::from(im.stiffness_nm_per_rad.arr());
     let b = Vec4::from(im.damping_nms_per_rad.arr());

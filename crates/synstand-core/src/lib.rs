@@ -7,6 +7,7 @@
 
 pub mod chair;
 pub mod error;
+pub mod fastexp;
 pub mod forward;
 pub mod impedance;
 pub mod integrator;

@@ -1,6 +1,7 @@
 //! Hill-type muscles, PAPER.md eqs. (3)–(8); lengths and velocities from constant moment
 //! arms (MODEL.md "Muscles"): l_i = l_ref,i − Σ_k r_ik (θ_k − θ_ref,k), v_i = −Σ_k r_ik θ̇_k.
 
+use crate::fastexp;
 use crate::model::{Model, MuscleLaw, PassiveLaw, N_MUSCLES};
 use crate::skeletal::Vec4;
 use nalgebra::{SMatrix, SVector};
@@ -8,6 +9,46 @@ use nalgebra::{SMatrix, SVector};
 pub type Vec12 = SVector<f64, N_MUSCLES>;
 /// Moment-arm matrix, rows = joints, columns = muscles (so τ = R F, eq. (3)).
 pub type Mat4x12 = SMatrix<f64, 4, N_MUSCLES>;
+
+/// Force–length factor f_l, eq. (6), with width w (MODEL.md: w = 1 as printed).
+#[inline(always)]
+pub fn force_length(l_norm: f64, width: f64) -> f64 {
+    let x = (l_norm - 1.0) / width;
+    fastexp::exp(-x * x)
+}
+
+/// Force–velocity factor f_v = 1 + tanh(ṽ), eq. (7); ṽ > 0 lengthening.
+/// Written as 1 + tanh(ṽ) = 2 / (1 + e^{−2ṽ}): one exponential, no cancellation.
+#[inline(always)]
+pub fn force_velocity(v_norm: f64) -> f64 {
+    2.0 / (1.0 + fastexp::exp(-2.0 * v_norm))
+}
+
+/// e^5, the normaliser of eq. (8).
+const E5: f64 = 148.413_159_102_576_6;
+
+/// Passive elastic force over F_max, eq. (8). Branch-free (selects), so the muscle loop
+/// vectorises.
+#[inline(always)]
+pub fn passive_elastic(l_norm: f64, law: PassiveLaw) -> f64 {
+    let stretch = if l_norm < 1.0 { 1.0 } else { l_norm };
+    let stretch = if stretch > 1.5 { 1.5 } else { stretch };
+    let e = fastexp::exp(10.0 * (stretch - 1.0));
+    match law {
+        // (e^{10(l̃−1)} − 1)/e^5 for l̃ > 1 (0 at l̃ ≤ 1: e^0 − 1 = 0 exactly), held above 1.5.
+        PassiveLaw::Continuous => (e - 1.0) / E5,
+        // The scan's form: 0 below 1, e^{10(l̃−1)}/e^5 on [1, 1.5], 1 above.
+        PassiveLaw::PaperScan => {
+            if l_norm < 1.0 {
+                0.0
+            } else if l_norm > 1.5 {
+                1.0
+            } else {
+                e / E5
+            }
+        }
+    }
+}
 
 /// Per-muscle constants derived once from the model.
 #[derive(Debug, Clone)]
@@ -17,46 +58,28 @@ pub struct MuscleSet {
     pub l_ref_m: Vec12,
     pub q_ref_rad: Vec4,
     pub law: MuscleLaw,
+    /// r_ik / l_ref,i by joint k (so l̃_i = 1 − Σ_k len_coef[k][i] (θ_k − θ_ref,k)).
+    len_coef: [[f64; N_MUSCLES]; 4],
+    /// −r_ik / (velocity_scale · l_ref,i) by joint k (so ṽ_i = Σ_k vel_coef[k][i] θ̇_k).
+    vel_coef: [[f64; N_MUSCLES]; 4],
 }
 
-/// Force–length factor f_l, eq. (6), with width w (MODEL.md: w = 1 as printed).
-#[inline]
-pub fn force_length(l_norm: f64, width: f64) -> f64 {
-    let x = (l_norm - 1.0) / width;
-    (-x * x).exp()
-}
-
-/// Force–velocity factor f_v = 1 + tanh(ṽ), eq. (7); ṽ > 0 lengthening.
-#[inline]
-pub fn force_velocity(v_norm: f64) -> f64 {
-    1.0 + v_norm.tanh()
-}
-
-/// Passive elastic force over F_max, eq. (8).
-/// e^5, the normaliser of eq. (8).
-const E5: f64 = 148.413_159_102_576_6;
-
-#[inline]
-pub fn passive_elastic(l_norm: f64, law: PassiveLaw) -> f64 {
-    let e5 = E5;
-    match law {
-        PassiveLaw::Continuous => {
-            if l_norm <= 1.0 {
-                0.0
-            } else {
-                ((10.0 * (l_norm.min(1.5) - 1.0)).exp() - 1.0) / e5
-            }
-        }
-        PassiveLaw::PaperScan => {
-            if l_norm < 1.0 {
-                0.0
-            } else if l_norm <= 1.5 {
-                (10.0 * (l_norm - 1.0)).exp() / e5
-            } else {
-                1.0
-            }
-        }
+/// The muscle law over all muscles as plain arrays: a_i = F_max f_l f_v, p_i = F_max F_PE.
+/// Branch-free per muscle, so this loop vectorises (with AVX2 inside the dispatched
+/// derivative of `forward`, which inlines it).
+#[inline(always)]
+fn affine_kernel(ms: &MuscleSet, dq: &[f64; 4], qd: &[f64; 4]) -> ([f64; N_MUSCLES], [f64; N_MUSCLES]) {
+    let (mut a, mut p) = ([0.0; N_MUSCLES], [0.0; N_MUSCLES]);
+    let (w, law) = (ms.law.length_width, ms.law.passive_law);
+    for i in 0..N_MUSCLES {
+        let (lc, vc) = (&ms.len_coef, &ms.vel_coef);
+        let l = 1.0 - (lc[0][i] * dq[0] + lc[1][i] * dq[1] + lc[2][i] * dq[2] + lc[3][i] * dq[3]);
+        let v = vc[0][i] * qd[0] + vc[1][i] * qd[1] + vc[2][i] * qd[2] + vc[3][i] * qd[3];
+        let f_max = ms.f_max_n[i];
+        a[i] = f_max * force_length(l, w) * force_velocity(v);
+        p[i] = f_max * passive_elastic(l, law);
     }
+    (a, p)
 }
 
 impl MuscleSet {
@@ -64,44 +87,59 @@ impl MuscleSet {
         let mut r = Mat4x12::zeros();
         let mut f_max = Vec12::zeros();
         let mut l_ref = Vec12::zeros();
+        let mut len_coef = [[0.0; N_MUSCLES]; 4];
+        let mut vel_coef = [[0.0; N_MUSCLES]; 4];
+        let vs = m.muscle_law.velocity_scale;
         for (i, mu) in m.muscles.iter().enumerate() {
             let arms = mu.moment_arm_m.arr();
-            for k in 0..4 {
-                r[(k, i)] = arms[k];
-            }
             f_max[i] = mu.f_max_n * m.muscle_law.strength_scale;
             l_ref[i] = mu.l_ref_m();
+            for k in 0..4 {
+                r[(k, i)] = arms[k];
+                len_coef[k][i] = arms[k] / l_ref[i];
+                vel_coef[k][i] = -arms[k] / (vs * l_ref[i]);
+            }
         }
-        MuscleSet { r, f_max_n: f_max, l_ref_m: l_ref, q_ref_rad: Vec4::from(m.muscle_law.reference_posture_rad.arr()), law: m.muscle_law }
+        MuscleSet {
+            r,
+            f_max_n: f_max,
+            l_ref_m: l_ref,
+            q_ref_rad: Vec4::from(m.muscle_law.reference_posture_rad.arr()),
+            law: m.muscle_law,
+            len_coef,
+            vel_coef,
+        }
     }
 
-    /// Normalised lengths l̃ and velocities ṽ = v / (velocity_scale · l_ref).
+    /// Normalised lengths l̃ and velocities ṽ = v / (velocity_scale · l_ref), computed as in
+    /// the force kernel.
     pub fn length_velocity(&self, q: &Vec4, qd: &Vec4) -> (Vec12, Vec12) {
         let dq = q - self.q_ref_rad;
-        let dl = self.r.tr_mul(&dq); // Σ_k r_ik (θ_k − θ_ref,k)
-        let v = -self.r.tr_mul(qd);
-        let l_norm = Vec12::from_fn(|i, _| 1.0 - dl[i] / self.l_ref_m[i]);
-        let v_norm = Vec12::from_fn(|i, _| v[i] / (self.law.velocity_scale * self.l_ref_m[i]));
+        let (lc, vc) = (&self.len_coef, &self.vel_coef);
+        let l_norm = Vec12::from_fn(|i, _| 1.0 - (lc[0][i] * dq[0] + lc[1][i] * dq[1] + lc[2][i] * dq[2] + lc[3][i] * dq[3]));
+        let v_norm = Vec12::from_fn(|i, _| vc[0][i] * qd[0] + vc[1][i] * qd[1] + vc[2][i] * qd[2] + vc[3][i] * qd[3]);
         (l_norm, v_norm)
     }
 
     /// The muscle forces are affine in the activation: F = a ∘ m + p, with
     /// a_i = F_max f_l f_v (eq. 5) and p_i = F_PE (eq. 8). Returns (a, p).
+    #[inline(always)]
     pub fn force_affine(&self, q: &Vec4, qd: &Vec4) -> (Vec12, Vec12) {
-        let (l, v) = self.length_velocity(q, qd);
-        let w = self.law.length_width;
-        let a = Vec12::from_fn(|i, _| self.f_max_n[i] * force_length(l[i], w) * force_velocity(v[i]));
-        let p = Vec12::from_fn(|i, _| self.f_max_n[i] * passive_elastic(l[i], self.law.passive_law));
-        (a, p)
+        let dq = q - self.q_ref_rad;
+        let (dq, qd) = ([dq[0], dq[1], dq[2], dq[3]], [qd[0], qd[1], qd[2], qd[3]]);
+        let (a, p) = affine_kernel(self, &dq, &qd);
+        (Vec12::from(a), Vec12::from(p))
     }
 
     /// Muscle forces F_i, eq. (4), for activations m ∈ [0, 1].
+    #[inline(always)]
     pub fn forces(&self, q: &Vec4, qd: &Vec4, act: &Vec12) -> Vec12 {
         let (a, p) = self.force_affine(q, qd);
         a.component_mul(act) + p
     }
 
     /// Joint torques τ = R F, eq. (3).
+    #[inline(always)]
     pub fn torques(&self, forces: &Vec12) -> Vec4 {
         self.r * forces
     }

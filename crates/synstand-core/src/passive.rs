@@ -1,12 +1,14 @@
 //! Joint resistance D(θ, θ̇), PAPER.md eq. (2) (form and values: MODEL.md "Joint resistance").
 //! D sits on the left of eq. (1): the torque it applies to the joints is −D.
 
+use crate::fastexp;
 use crate::model::Resistance;
 use crate::skeletal::Vec4;
 
 /// D for all four joints.
 /// Ankle, knee, hip: D_k = k [e^{a(θ_k − θ_hi,k)} − e^{a(θ_lo,k − θ_k)}] + b_k θ̇_k.
 /// Trunk: the same soft limits, and damping b_4 (θ̇_4 ∓ ε) only outside the dead band |θ̇_4| ≤ ε.
+#[inline(always)]
 pub fn joint_resistance(r: &Resistance, q: &Vec4, qd: &Vec4) -> Vec4 {
     let lo = r.range_lo_rad.arr();
     let hi = r.range_hi_rad.arr();
@@ -14,7 +16,7 @@ pub fn joint_resistance(r: &Resistance, q: &Vec4, qd: &Vec4) -> Vec4 {
     let (k, a) = (r.limit_stiffness_nm, r.limit_exponent_per_rad);
     let mut d = Vec4::zeros();
     // e^x below e^-40 (≈ 4e-18) is dropped: below the rounding of any torque it is added to.
-    let soft = |x: f64| if x < -40.0 { 0.0 } else { x.exp() };
+    let soft = |x: f64| if x < -40.0 { 0.0 } else { fastexp::exp(x) };
     for j in 0..4 {
         let limits = k * (soft(a * (q[j] - hi[j])) - soft(a * (lo[j] - q[j])));
         let damping = if j < 3 {

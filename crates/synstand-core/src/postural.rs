@@ -56,6 +56,7 @@ pub struct PosturalOut {
 }
 
 /// T_p from the delayed errors (dq, dqd), the integral state and the filter state.
+#[inline(always)]
 pub fn postural_torque(p: &Postural, dq: &Vec4, dqd: &Vec4, integral: &Vec4, filtered: &Vec4) -> PosturalOut {
     let mut out = PosturalOut::default();
     if !p.enabled {

@@ -90,6 +90,7 @@ impl Chain {
         }
     }
 
+    #[inline(always)]
     pub fn kinematics(&self, q: &Vec4, qd: &Vec4) -> Kinematics {
         let phi = self.a * q;
         let phid = self.a * qd;
@@ -113,6 +114,7 @@ impl Chain {
     }
 
     /// I(θ) of eq. (1).
+    #[inline(always)]
     pub fn mass_matrix(&self, k: &Kinematics) -> Mat4 {
         let mut mphi = Mat4::zeros();
         for a in 0..4 {
@@ -126,6 +128,7 @@ impl Chain {
     }
 
     /// h(θ, θ̇) + g(θ) of eq. (1), so that I θ̈ + bias = τ.
+    #[inline(always)]
     pub fn bias_forces(&self, k: &Kinematics) -> Vec4 {
         let mut b = Vec4::zeros();
         for a in 0..4 {

@@ -12,6 +12,7 @@ mod common;
 mod chair;
 mod elements;
 mod energy;
+mod fastexp;
 mod integrator;
 mod model_files;
 mod muscle_law;

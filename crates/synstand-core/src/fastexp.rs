@@ -1,0 +1,71 @@
+//! A branch-free e^x for the inner loops (muscle law, joint resistance).
+//!
+//! Why not `f64::exp`: the muscle law needs ≈ 36 exponentials per derivative evaluation and
+//! libm's exp is an opaque call, so the 12-muscle loop cannot be vectorised; this one is
+//! plain arithmetic on f64 and u64 bits, which the compiler vectorises (SSE2, and AVX2 in
+//! the dispatched kernels). It uses only IEEE add/mul/div and bit operations — no fused
+//! multiply-add, which Rust never contracts — so a scalar and a vectorised evaluation give
+//! bitwise the same result on any x86-64 or other IEEE machine.
+//!
+//! Method (Cody & Waite 1980; Muller, *Elementary Functions*, ch. 11): x = n ln2 + r with
+//! n = round(x / ln2) obtained by the 1.5·2^52 rounding trick, ln2 split in two parts so that
+//! n·LN2_HI is exact, |r| ≤ ln2/2; e^r by its Taylor polynomial to degree 13 (remainder
+//! < 2e-18 relative at |r| = ln2/2, Estrin's scheme), e^x = 2^n e^r with 2^n built in the exponent bits.
+//! Accuracy ≤ 2 ulp on [−708, 709] (tested against libm); arguments beyond are clamped
+//! (e^−708 ≈ 3e−308 stands for 0, e^709 ≈ 8e307 for overflow), NaN is not propagated.
+
+const LOG2E: f64 = std::f64::consts::LOG2_E;
+/// ln 2 = LN2_HI + LN2_LO (fdlibm's split); LN2_HI has 21 trailing zero bits, so n·LN2_HI is exact.
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+/// 1.5·2^52: adding it rounds to an integer and leaves that integer in the low mantissa bits.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+pub const X_MIN: f64 = -708.0;
+pub const X_MAX: f64 = 709.0;
+
+/// 1/k! for k = 2 … 13.
+const INV_FACT: [f64; 12] = [
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362880.0,
+    1.0 / 3628800.0,
+    1.0 / 39916800.0,
+    1.0 / 479001600.0,
+    1.0 / 6227020800.0,
+];
+
+/// e^x (see the module notes).
+#[inline(always)]
+pub fn exp(x: f64) -> f64 {
+    // Clamp with selects (not f64::clamp, whose NaN rules cost extra instructions).
+    let x = if x < X_MIN { X_MIN } else { x };
+    let x = if x > X_MAX { X_MAX } else { x };
+    let shifted = x * LOG2E + ROUND_MAGIC;
+    let n = shifted - ROUND_MAGIC; // round(x / ln2), exactly representable
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    // e^r = 1 + (r + r² P(r)), P(r) = Σ_{k=2}^{13} r^{k−2}/k! by Estrin's scheme (pairs, then
+    // r², r⁴, r⁸): a dependency chain of depth 4 instead of Horner's 12, so the loop is not
+    // latency-bound. The 1 is added last, so the rounding of the small part stays small.
+    let c = &INV_FACT;
+    let (r2, r4) = (r * r, r * r * (r * r));
+    let r8 = r4 * r4;
+    let p01 = c[0] + c[1] * r;
+    let p23 = c[2] + c[3] * r;
+    let p45 = c[4] + c[5] * r;
+    let p67 = c[6] + c[7] * r;
+    let p89 = c[8] + c[9] * r;
+    let p1011 = c[10] + c[11] * r;
+    let q0 = p01 + p23 * r2;
+    let q1 = p45 + p67 * r2;
+    let q2 = p89 + p1011 * r2;
+    let poly = (q0 + q1 * r4) + q2 * r8;
+    let er = 1.0 + (r + r2 * poly);
+    // 2^n: the low bits of `shifted` hold 2^51 + n; n + 1023 shifted into the exponent field.
+    let two_n = f64::from_bits((shifted.to_bits().wrapping_add(1023)) << 52);
+    er * two_n
+}
