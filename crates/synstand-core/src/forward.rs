@@ -56,6 +56,8 @@ pub struct Outputs {
     pub postural_clipped: [bool; 4],
     /// α_j c_j(t − δ_j), one per synergy.
     pub synergy_signals: Vec<f64>,
+    /// The time at which q_ref, qd_ref, activation and synergy_signals were computed.
+    pub time_inputs_s: Option<f64>,
 }
 
 /// dx/dt at (t, x). Returns None if the mass matrix is not positive definite (a non-finite state).
@@ -66,43 +68,56 @@ pub struct Outputs {
 /// operation (add, mul, div, sqrt, bit operations) is correctly rounded in both
 /// (`derivative_portable` is the baseline build, for the test of that).
 pub fn derivative(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { derivative_avx2(e, delay, t, x, out) };
-    }
-    derivative_portable(e, delay, t, x, out)
+    dispatch(e, delay, t, x, out, TimeInputs::Compute)
 }
 
-#[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
-    use std::sync::OnceLock;
-    static AVX2: OnceLock<bool> = OnceLock::new();
-    *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2"))
+/// Whether the time-only inputs (θ̂(t), θ̂̇(t), the synergy drive at t) are computed, or taken
+/// from `out` when `out` already holds them for this very t (RK4's two mid-step stages share
+/// t + h/2, and its last stage's t + h is the next step's first: computing each once halves
+/// their cost). Only for a sequence of calls on one engine (`sim::simulate`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeInputs {
+    Compute,
+    ReuseAtSameTime,
+}
+
+/// `derivative` with the choice of `TimeInputs`.
+pub fn dispatch(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs, time: TimeInputs) -> Option<State> {
+    #[cfg(target_arch = "x86_64")]
+    if crate::has_avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { derivative_avx2(e, delay, t, x, out, time) };
+    }
+    derivative_body(e, delay, t, x, out, time)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn derivative_avx2(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
-    derivative_body(e, delay, t, x, out)
+unsafe fn derivative_avx2(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs, time: TimeInputs) -> Option<State> {
+    derivative_body(e, delay, t, x, out, time)
 }
 
 /// The baseline (no AVX2) build of `derivative`.
 pub fn derivative_portable(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
-    derivative_body(e, delay, t, x, out)
+    derivative_body(e, delay, t, x, out, TimeInputs::Compute)
 }
 
 #[inline(always)]
-fn derivative_body(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
+fn derivative_body(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs, time: TimeInputs) -> Option<State> {
     let m = &e.model;
     let (q, qd, integral, filtered, q_slow) = (part(x, 0), part(x, 1), part(x, 2), part(x, 3), part(x, 4));
 
     // Position stage.
     let kin = e.chain.kinematics(&q, &qd);
-    let (q_ref, qd_ref) = reference::sample(&m.reference, t);
+    // Time-only inputs: the reference θ̂, θ̂̇ and the synergy drive, eqs. (9)–(12), (16).
+    if !(time == TimeInputs::ReuseAtSameTime && out.time_inputs_s == Some(t)) {
+        (out.q_ref, out.qd_ref) = reference::sample(&m.reference, t);
+        out.activation = activations(&m.synergies, t, &mut out.synergy_signals);
+        out.time_inputs_s = Some(t);
+    }
+    let (q_ref, qd_ref, act) = (out.q_ref, out.qd_ref, out.activation);
 
-    // Actuation: synergies → activations → muscle torques, eqs. (3)–(12), (16).
-    let act = activations(&m.synergies, t, &mut out.synergy_signals);
+    // Actuation: activations → muscle torques, eqs. (3)–(8).
     let tau_mus = e.muscles.torques(&e.muscles.forces(&q, &qd, &act));
 
     // Delayed postural control, eqs. (13)–(14).
@@ -128,9 +143,6 @@ fn derivative_body(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut O
         dx[16 + k] = slow_rate[k];
     }
     out.kin = kin;
-    out.q_ref = q_ref;
-    out.qd_ref = qd_ref;
-    out.activation = act;
     out.torque_muscle = tau_mus;
     out.torque_postural = post.torque;
     out.torque_impedance = tau_imp;

@@ -8,6 +8,7 @@
 pub mod chair;
 pub mod error;
 pub mod fastexp;
+pub mod fasttrig;
 pub mod forward;
 pub mod impedance;
 pub mod integrator;
@@ -32,3 +33,12 @@ pub use sim::{simulate, SimResult, Trajectory};
 
 /// Engine version, part of every sweep point's run id.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Whether this CPU has AVX2 (checked once). The AVX2 code paths give bitwise the results of
+/// the portable ones (see `forward::derivative`).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx2() -> bool {
+    use std::sync::OnceLock;
+    static AVX2: OnceLock<bool> = OnceLock::new();
+    *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2"))
+}

@@ -14,11 +14,18 @@ pub fn joint_resistance(r: &Resistance, q: &Vec4, qd: &Vec4) -> Vec4 {
     let hi = r.range_hi_rad.arr();
     let b = r.damping_nms_per_rad.arr();
     let (k, a) = (r.limit_stiffness_nm, r.limit_exponent_per_rad);
-    let mut d = Vec4::zeros();
-    // e^x below e^-40 (≈ 4e-18) is dropped: below the rounding of any torque it is added to.
-    let soft = |x: f64| if x < -40.0 { 0.0 } else { fastexp::exp(x) };
+    // The soft limits first, as one branch-free loop (it vectorises); e^x below e^-40
+    // (≈ 4e-18) is dropped: below the rounding of any torque it is added to.
+    let mut limits = [0.0; 4];
     for j in 0..4 {
-        let limits = k * (soft(a * (q[j] - hi[j])) - soft(a * (lo[j] - q[j])));
+        let (x_hi, x_lo) = (a * (q[j] - hi[j]), a * (lo[j] - q[j]));
+        let (e_hi, e_lo) = (fastexp::exp(x_hi), fastexp::exp(x_lo));
+        let e_hi = if x_hi < -40.0 { 0.0 } else { e_hi };
+        let e_lo = if x_lo < -40.0 { 0.0 } else { e_lo };
+        limits[j] = k * (e_hi - e_lo);
+    }
+    let mut d = Vec4::zeros();
+    for j in 0..4 {
         let damping = if j < 3 {
             b[j] * qd[j]
         } else {
@@ -31,7 +38,7 @@ pub fn joint_resistance(r: &Resistance, q: &Vec4, qd: &Vec4) -> Vec4 {
                 0.0
             }
         };
-        d[j] = limits + damping;
+        d[j] = limits[j] + damping;
     }
     d
 }

@@ -31,7 +31,7 @@ impl DelayLine {
     pub fn at(&self, t: f64) -> (Vec4, Vec4) {
         let n = self.q_err.len();
         let x = ((t - self.t0_s) / self.dt_s).max(0.0);
-        let i = x.floor() as usize;
+        let i = x as usize; // x ≥ 0: truncation is floor (and no libm call)
         if i + 1 >= n {
             return (self.q_err[n - 1], self.qd_err[n - 1]);
         }

@@ -14,7 +14,7 @@ pub fn sample(r: &Reference, t: f64) -> (Vec4, Vec4) {
     if x >= (n - 1) as f64 {
         return (Vec4::from(r.q_rad[n - 1]), if x == (n - 1) as f64 { Vec4::from(r.qd_radps[n - 1]) } else { Vec4::zeros() });
     }
-    let i = x.floor() as usize;
+    let i = x as usize; // x > 0 here: truncation is floor (and no libm call)
     let s = x - i as f64;
     let h = r.dt_s;
     let (q0, q1) = (Vec4::from(r.q_rad[i]), Vec4::from(r.q_rad[i + 1]));

@@ -1,6 +1,6 @@
 //! A whole run: initial state → RK4 steps with the delay line → trajectory and outcome.
 
-use crate::forward::{derivative, part, Engine, Outputs, State};
+use crate::forward::{dispatch, part, Engine, Outputs, State, TimeInputs};
 use crate::integrator::rk4_step;
 use crate::model::{ComBody, Model, N_MUSCLES};
 use crate::outcome::{Outcome, Sample, Tracker};
@@ -113,7 +113,8 @@ pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult 
     let mut tracker = Tracker::new(m.outcome, m.chair.height_m);
     let mut traj = record.then(|| Trajectory { n_synergies: m.synergies.len(), ..Default::default() });
     let mut out = Outputs { synergy_signals: vec![0.0; m.synergies.len()], ..Default::default() };
-    let mut stage = Outputs { synergy_signals: vec![0.0; m.synergies.len()], ..Default::default() };
+    let mut mid = out.clone();
+    let mut end = out.clone();
     let runaway = m.outcome.runaway_speed_radps;
 
     let observe = |t: f64, x: &State, o: &Outputs, tracker: &mut Tracker, traj: &mut Option<Trajectory>| {
@@ -145,19 +146,22 @@ pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult 
         }
         if n == steps {
             // The final state: evaluate once more for its outputs.
-            if derivative(e, &delay, t, &x, &mut out).is_some() {
+            if dispatch(e, &delay, t, &x, &mut out, TimeInputs::ReuseAtSameTime).is_some() {
                 observe(t, &x, &out, &mut tracker, &mut traj);
             } else {
                 tracker.mark_diverged();
             }
             break;
         }
+        // Stage 0 (t) into `out` (recorded), stages 1–2 (t + h/2) into `mid`, stage 3 (t + h)
+        // into `end`, whose time-only inputs the next step's stage 0 reuses (after the swap).
         let next = rk4_step(t, &x, h, |s, ts, xs| {
-            if s == 0 {
-                derivative(e, &delay, ts, xs, &mut out)
-            } else {
-                derivative(e, &delay, ts, xs, &mut stage)
-            }
+            let o = match s {
+                0 => &mut out,
+                1 | 2 => &mut mid,
+                _ => &mut end,
+            };
+            dispatch(e, &delay, ts, xs, o, TimeInputs::ReuseAtSameTime)
         });
         match next {
             Some(xn) => {
@@ -166,6 +170,7 @@ pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult 
                 t = t0 + n as f64 * h;
                 x = xn;
                 push_error(&mut delay, t, &x);
+                std::mem::swap(&mut out, &mut end);
                 if m.outcome.early_stop && tracker.settled() {
                     break;
                 }

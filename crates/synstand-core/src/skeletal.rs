@@ -9,6 +9,7 @@
 //!   g_φ,a  = −g s_a sin φ_a,
 //! and in relative angles (A constant, power τᵀθ̇ = Q_φᵀφ̇): I(θ) = Aᵀ M_φ A, h + g = Aᵀ(h_φ + g_φ).
 
+use crate::fasttrig;
 use crate::model::{Model, N_JOINTS};
 use nalgebra::{Matrix2x4, Matrix4, Vector2, Vector4};
 
@@ -25,6 +26,9 @@ pub fn absolute_map() -> Mat4 {
         1.0, -1.0, 1.0, 1.0,
     )
 }
+
+/// The signs of A's columns: column j of `absolute_map` is SIGMA[j] on rows j…3, 0 above.
+const SIGMA: [f64; 4] = [1.0, -1.0, 1.0, 1.0];
 
 /// Constants of the chain derived once from the segment table.
 #[derive(Debug, Clone)]
@@ -94,10 +98,8 @@ impl Chain {
     pub fn kinematics(&self, q: &Vec4, qd: &Vec4) -> Kinematics {
         let phi = self.a * q;
         let phid = self.a * qd;
-        let (mut sin, mut cos) = (Vec4::zeros(), Vec4::zeros());
-        for a in 0..4 {
-            (sin[a], cos[a]) = phi[a].sin_cos();
-        }
+        let (sin, cos) = fasttrig::sin_cos4([phi[0], phi[1], phi[2], phi[3]]);
+        let (sin, cos) = (Vec4::from(sin), Vec4::from(cos));
         let l = &self.length;
         let hip = self.ankle + Vec2::new(l[0] * sin[0] + l[1] * sin[1], l[0] * cos[0] + l[1] * cos[1]);
         let hip_vel = Vec2::new(
@@ -116,21 +118,44 @@ impl Chain {
     /// I(θ) of eq. (1).
     #[inline(always)]
     pub fn mass_matrix(&self, k: &Kinematics) -> Mat4 {
-        let mut mphi = Mat4::zeros();
+        let mut mphi = [[0.0; 4]; 4];
         for a in 0..4 {
             for b in 0..4 {
                 // cos(φa − φb) = cos φa cos φb + sin φa sin φb
-                mphi[(a, b)] = self.g_coupling[(a, b)] * (k.cos[a] * k.cos[b] + k.sin[a] * k.sin[b]);
+                mphi[a][b] = self.g_coupling[(a, b)] * (k.cos[a] * k.cos[b] + k.sin[a] * k.sin[b]);
             }
-            mphi[(a, a)] += self.inertia[a];
+            mphi[a][a] += self.inertia[a];
         }
-        self.a.transpose() * mphi * self.a
+        // Aᵀ M_φ A without the products: column j of A is σ_j on rows b ≥ j (σ = +1, −1, +1, +1,
+        // see `absolute_map`), so (Aᵀ M_φ A)_ij = σ_i σ_j Σ_{a≥i} Σ_{b≥j} M_φ,ab: suffix sums over
+        // b, then over a; the upper triangle mirrored, so the result is exactly symmetric.
+        let mut rows = [[0.0; 4]; 4]; // rows[a][j] = Σ_{b≥j} M_φ,ab
+        for a in 0..4 {
+            let mut acc = 0.0;
+            for j in (0..4).rev() {
+                acc += mphi[a][j];
+                rows[a][j] = acc;
+            }
+        }
+        let mut m = Mat4::zeros();
+        for j in 0..4 {
+            let mut acc = 0.0;
+            for i in (0..4).rev() {
+                acc += rows[i][j];
+                if i <= j {
+                    let v = SIGMA[i] * SIGMA[j] * acc;
+                    m[(i, j)] = v;
+                    m[(j, i)] = v;
+                }
+            }
+        }
+        m
     }
 
     /// h(θ, θ̇) + g(θ) of eq. (1), so that I θ̈ + bias = τ.
     #[inline(always)]
     pub fn bias_forces(&self, k: &Kinematics) -> Vec4 {
-        let mut b = Vec4::zeros();
+        let mut b = [0.0; 4];
         for a in 0..4 {
             let mut h = 0.0;
             for c in 0..4 {
@@ -139,7 +164,14 @@ impl Chain {
             }
             b[a] = h - self.gravity_mps2 * self.s[a] * k.sin[a];
         }
-        self.a.transpose() * b
+        // Aᵀ b = σ_i Σ_{a≥i} b_a (suffix sums, as in `mass_matrix`).
+        let mut out = Vec4::zeros();
+        let mut acc = 0.0;
+        for i in (0..4).rev() {
+            acc += b[i];
+            out[i] = SIGMA[i] * acc;
+        }
+        out
     }
 
     /// Generalised joint torques of a force F applied at the hip joint: Jᵀ F.
@@ -169,7 +201,8 @@ impl Chain {
         let phi = self.a * q;
         let mut pts = [self.ankle; 5];
         for a in 0..4 {
-            pts[a + 1] = pts[a] + self.length[a] * Vec2::new(phi[a].sin(), phi[a].cos());
+            let (s, c) = fasttrig::sin_cos(phi[a]);
+            pts[a + 1] = pts[a] + self.length[a] * Vec2::new(s, c);
         }
         pts
     }

@@ -26,7 +26,7 @@ pub fn sampled(s: &SampledPattern, t: f64) -> f64 {
     if !(0.0..=last).contains(&x) {
         return 0.0;
     }
-    let i = (x.floor() as usize).min(s.values.len() - 2);
+    let i = (x as usize).min(s.values.len() - 2); // x ≥ 0: truncation is floor
     let f = x - i as f64;
     s.values[i] * (1.0 - f) + s.values[i + 1] * f
 }

@@ -77,3 +77,53 @@ fn simulations_are_deterministic() {
         assert!(x == y || (x.is_nan() && y.is_nan()));
     }
 }
+
+#[test]
+fn avx2_and_portable_builds_of_the_derivative_are_bitwise_equal() {
+    // `derivative` runs the AVX2 build where the CPU has it; the portable build must give the
+    // same bits (no FMA, correctly rounded operations only), else results would depend on
+    // the machine. States from a default run plus random ones far from it (limits, chair).
+    use synstand_core::forward::{derivative, derivative_portable, Outputs, State};
+    use synstand_core::postural::DelayLine;
+    use synstand_core::sim::initial_state;
+    let e = Engine::new(Model::default());
+    let run = simulate(&e, Some(1.5), true).trajectory.unwrap();
+    let mut delay = DelayLine::new(0.0, e.model.simulation.dt_s, run.len());
+    for i in 0..run.len() {
+        let r = |v: &Vec<f64>| synstand_core::skeletal::Vec4::from_column_slice(&v[4 * i..4 * i + 4]);
+        delay.push(r(&run.reference_q) - r(&run.q), r(&run.reference_qd) - r(&run.qd));
+    }
+    let mut rng = common::Rng::new(7);
+    let n_syn = e.model.synergies.len();
+    let (mut o1, mut o2) = (Outputs { synergy_signals: vec![0.0; n_syn], ..Default::default() }, Outputs { synergy_signals: vec![0.0; n_syn], ..Default::default() });
+    let mut compared = 0;
+    for i in (0..run.len()).step_by(7) {
+        let mut x: State = initial_state(&e.model);
+        for k in 0..4 {
+            x[k] = run.q[4 * i + k];
+            x[4 + k] = run.qd[4 * i + k];
+        }
+        for j in 0..3 {
+            let mut y = x;
+            if j > 0 {
+                for v in y.iter_mut() {
+                    *v += rng.uniform(-1.5, 1.5);
+                }
+            }
+            let t = run.t[i];
+            let (a, b) = (derivative(&e, &delay, t, &y, &mut o1), derivative_portable(&e, &delay, t, &y, &mut o2));
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    for (u, v) in a.iter().zip(b.iter()) {
+                        assert_eq!(u.to_bits(), v.to_bits(), "t = {t}, state {y:?}");
+                    }
+                    assert_eq!(o1.torque_muscle, o2.torque_muscle);
+                    compared += 1;
+                }
+                (None, None) => {}
+                _ => panic!("the builds disagree on validity at t = {t}"),
+            }
+        }
+    }
+    assert!(compared > 500, "{compared}");
+}

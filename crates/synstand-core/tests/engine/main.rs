@@ -13,6 +13,7 @@ mod chair;
 mod elements;
 mod energy;
 mod fastexp;
+mod fasttrig;
 mod integrator;
 mod model_files;
 mod muscle_law;
