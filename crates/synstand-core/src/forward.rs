@@ -9,7 +9,7 @@ use crate::muscle::{MuscleSet, Vec12};
 use crate::passive::joint_resistance;
 use crate::postural::{postural_torque, DelayLine};
 use crate::reference;
-use crate::skeletal::{Chain, Kinematics, Vec2, Vec4};
+use crate::skeletal::{solve_spd4, Chain, Kinematics, Vec2, Vec4};
 use crate::synergy::activations;
 use nalgebra::SVector;
 
@@ -82,6 +82,7 @@ pub enum TimeInputs {
 }
 
 /// `derivative` with the choice of `TimeInputs`.
+#[inline(always)]
 pub fn dispatch(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs, time: TimeInputs) -> Option<State> {
     #[cfg(target_arch = "x86_64")]
     if crate::has_avx2() {
@@ -93,6 +94,7 @@ pub fn dispatch(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outp
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn derivative_avx2(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs, time: TimeInputs) -> Option<State> {
     derivative_body(e, delay, t, x, out, time)
 }
@@ -131,8 +133,8 @@ fn derivative_body(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut O
 
     // Acceleration stage, eq. (1): I θ̈ = T_mus + T_p + τ_imp − D + Φ − h − g.
     let tau = tau_mus + post.torque + tau_imp + tau_res + tau_chair;
-    let mass = e.chain.mass_matrix(&kin);
-    let qdd = mass.cholesky()?.solve(&(tau - e.chain.bias_forces(&kin)));
+    let (mass, bias) = e.chain.mass_and_bias(&kin);
+    let qdd = solve_spd4(&mass, &(tau - bias))?;
 
     let mut dx = State::zeros();
     for k in 0..4 {

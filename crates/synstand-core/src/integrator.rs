@@ -2,6 +2,7 @@
 
 /// One RK4 step of dx/dt = f(t, x). `f` returns None when the state is not valid; the
 /// first stage's evaluation is the one at (t, x), which callers record.
+#[inline(always)]
 pub fn rk4_step<S, F>(t: f64, x: &S, h: f64, mut f: F) -> Option<S>
 where
     S: Copy + std::ops::Add<Output = S> + std::ops::Mul<f64, Output = S>,

@@ -96,7 +96,26 @@ pub fn initial_state(m: &Model) -> State {
 }
 
 /// Run the model for `duration_s` (the model's `simulation.duration_s` if None).
+///
+/// The whole loop runs as an AVX2 build where the CPU has it (the RK4 state arithmetic then
+/// vectorises too); bitwise the same as the portable build, as for `forward::derivative`.
 pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
+    #[cfg(target_arch = "x86_64")]
+    if crate::has_avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { simulate_avx2(e, duration_s, record) };
+    }
+    simulate_body(e, duration_s, record)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn simulate_avx2(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
+    simulate_body(e, duration_s, record)
+}
+
+#[inline(always)]
+fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
     let m = &e.model;
     let h = m.simulation.dt_s;
     let duration = duration_s.unwrap_or(m.simulation.duration_s);

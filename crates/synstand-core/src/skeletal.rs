@@ -115,14 +115,49 @@ impl Chain {
         Kinematics { phi, phid, sin, cos, hip, hip_vel, com, com_vel }
     }
 
+    /// cos(φa − φb) and sin(φa − φb) for all pairs, from the segments' sin and cos: computed
+    /// once for the six pairs a < b (cos symmetric, sin antisymmetric; 1 and 0 on the diagonal).
+    #[inline(always)]
+    fn pair_trig(k: &Kinematics) -> ([[f64; 4]; 4], [[f64; 4]; 4]) {
+        let (mut cd, mut sd) = ([[0.0; 4]; 4], [[0.0; 4]; 4]);
+        for a in 0..4 {
+            cd[a][a] = 1.0;
+            for b in a + 1..4 {
+                let c = k.cos[a] * k.cos[b] + k.sin[a] * k.sin[b];
+                let s = k.sin[a] * k.cos[b] - k.cos[a] * k.sin[b];
+                (cd[a][b], cd[b][a]) = (c, c);
+                (sd[a][b], sd[b][a]) = (s, -s);
+            }
+        }
+        (cd, sd)
+    }
+
     /// I(θ) of eq. (1).
     #[inline(always)]
     pub fn mass_matrix(&self, k: &Kinematics) -> Mat4 {
+        self.mass_from(&Self::pair_trig(k).0)
+    }
+
+    /// h(θ, θ̇) + g(θ) of eq. (1), so that I θ̈ + bias = τ.
+    #[inline(always)]
+    pub fn bias_forces(&self, k: &Kinematics) -> Vec4 {
+        self.bias_from(k, &Self::pair_trig(k).1)
+    }
+
+    /// (I(θ), h + g) of eq. (1) sharing one `pair_trig`.
+    #[inline(always)]
+    pub fn mass_and_bias(&self, k: &Kinematics) -> (Mat4, Vec4) {
+        let (cd, sd) = Self::pair_trig(k);
+        (self.mass_from(&cd), self.bias_from(k, &sd))
+    }
+
+    #[inline(always)]
+    fn mass_from(&self, cd: &[[f64; 4]; 4]) -> Mat4 {
+        // M_φ,ab = G_ab cos(φa − φb) + δ_ab I_a.
         let mut mphi = [[0.0; 4]; 4];
         for a in 0..4 {
             for b in 0..4 {
-                // cos(φa − φb) = cos φa cos φb + sin φa sin φb
-                mphi[a][b] = self.g_coupling[(a, b)] * (k.cos[a] * k.cos[b] + k.sin[a] * k.sin[b]);
+                mphi[a][b] = self.g_coupling[(a, b)] * cd[a][b];
             }
             mphi[a][a] += self.inertia[a];
         }
@@ -152,19 +187,19 @@ impl Chain {
         m
     }
 
-    /// h(θ, θ̇) + g(θ) of eq. (1), so that I θ̈ + bias = τ.
     #[inline(always)]
-    pub fn bias_forces(&self, k: &Kinematics) -> Vec4 {
+    fn bias_from(&self, k: &Kinematics, sd: &[[f64; 4]; 4]) -> Vec4 {
+        // h_φ,a = Σ_c G_ac sin(φa − φc) φ̇_c², g_φ,a = −g s_a sin φa.
+        let w2 = [k.phid[0] * k.phid[0], k.phid[1] * k.phid[1], k.phid[2] * k.phid[2], k.phid[3] * k.phid[3]];
         let mut b = [0.0; 4];
         for a in 0..4 {
             let mut h = 0.0;
             for c in 0..4 {
-                // sin(φa − φc) = sin φa cos φc − cos φa sin φc
-                h += self.g_coupling[(a, c)] * (k.sin[a] * k.cos[c] - k.cos[a] * k.sin[c]) * k.phid[c] * k.phid[c];
+                h += self.g_coupling[(a, c)] * sd[a][c] * w2[c];
             }
             b[a] = h - self.gravity_mps2 * self.s[a] * k.sin[a];
         }
-        // Aᵀ b = σ_i Σ_{a≥i} b_a (suffix sums, as in `mass_matrix`).
+        // Aᵀ b = σ_i Σ_{a≥i} b_a (suffix sums, as in `mass_from`).
         let mut out = Vec4::zeros();
         let mut acc = 0.0;
         for i in (0..4).rev() {
@@ -229,8 +264,52 @@ impl Chain {
 /// Rigid-body forward dynamics: θ̈ = I⁻¹ (τ − h − g). Returns None if I is not positive definite.
 pub fn rigid_forward_dynamics(chain: &Chain, q: &Vec4, qd: &Vec4, tau: &Vec4) -> Option<Vec4> {
     let k = chain.kinematics(q, qd);
-    let m = chain.mass_matrix(&k);
-    m.cholesky().map(|c| c.solve(&(tau - chain.bias_forces(&k))))
+    let (m, bias) = chain.mass_and_bias(&k);
+    solve_spd4(&m, &(tau - bias))
+}
+
+/// x = M⁻¹ b for a symmetric positive definite 4×4 M by its Cholesky factor M = L Lᵀ, written
+/// out (nalgebra's generic factorisation costs several times more at this size). Reads the
+/// lower triangle. None if M is not positive definite (or not finite).
+#[inline(always)]
+pub fn solve_spd4(m: &Mat4, b: &Vec4) -> Option<Vec4> {
+    let mut l = [[0.0; 4]; 4];
+    for j in 0..4 {
+        let mut d = m[(j, j)];
+        for p in 0..j {
+            d -= l[j][p] * l[j][p];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[j][j] = ljj;
+        for i in j + 1..4 {
+            let mut v = m[(i, j)];
+            for p in 0..j {
+                v -= l[i][p] * l[j][p];
+            }
+            l[i][j] = v / ljj;
+        }
+    }
+    // L y = b, then Lᵀ x = y.
+    let mut y = [0.0; 4];
+    for i in 0..4 {
+        let mut v = b[i];
+        for p in 0..i {
+            v -= l[i][p] * y[p];
+        }
+        y[i] = v / l[i][i];
+    }
+    let mut x = Vec4::zeros();
+    for i in (0..4).rev() {
+        let mut v = y[i];
+        for p in i + 1..4 {
+            v -= l[p][i] * x[p];
+        }
+        x[i] = v / l[i][i];
+    }
+    Some(x)
 }
 
 /// Rigid-body inverse dynamics: τ = I θ̈ + h + g.

@@ -178,3 +178,25 @@ fn whole_body_com_option_adds_the_fixed_feet() {
     let c = e2.chain.kinematics(&Vec4::zeros(), &Vec4::zeros()).com;
     assert_eq!(criteria_com(&e2, c), c, "the default tests the moving segments' CoM");
 }
+
+#[test]
+fn written_out_cholesky_solve_matches_nalgebra_and_refuses_indefinite_matrices() {
+    use synstand_core::skeletal::{solve_spd4, Mat4};
+    let mut rng = common::Rng::new(5);
+    for _ in 0..500 {
+        let a = Mat4::from_fn(|_, _| rng.uniform(-2.0, 2.0));
+        let m = a * a.transpose() + Mat4::identity() * 0.1;
+        let b = rng.vec4(-10.0, 10.0);
+        let x = solve_spd4(&m, &b).expect("SPD");
+        let x_ref = m.cholesky().unwrap().solve(&b);
+        assert!((x - x_ref).norm() <= 1e-11 * (1.0 + x_ref.norm()), "{x} vs {x_ref}");
+        assert!((m * x - b).norm() <= 1e-10 * (1.0 + b.norm()));
+    }
+    let mut indefinite = Mat4::identity();
+    indefinite[(2, 2)] = -1.0;
+    assert!(solve_spd4(&indefinite, &Vec4::repeat(1.0)).is_none());
+    let mut nan = Mat4::identity();
+    nan[(1, 0)] = f64::NAN;
+    nan[(0, 1)] = f64::NAN;
+    assert!(solve_spd4(&nan, &Vec4::repeat(1.0)).is_none());
+}
