@@ -9,8 +9,8 @@
 //!
 //! Method (Cody & Waite 1980; Muller, *Elementary Functions*, ch. 11): x = n ln2 + r with
 //! n = round(x / ln2) obtained by the 1.5·2^52 rounding trick, ln2 split in two parts so that
-//! n·LN2_HI is exact, |r| ≤ ln2/2; e^r by its Taylor polynomial to degree 13 (remainder
-//! < 2e-18 relative at |r| = ln2/2, Estrin's scheme), e^x = 2^n e^r with 2^n built in the exponent bits.
+//! n·LN2_HI is exact, |r| ≤ ln2/2; e^r by a degree-12 minimax polynomial (SLEEF's, Estrin's
+//! scheme), e^x = 2^n e^r with 2^n built in the exponent bits.
 //! Accuracy ≤ 2 ulp on [−708, 709] (tested against libm); arguments beyond are clamped
 //! (e^−708 ≈ 3e−308 stands for 0, e^709 ≈ 8e307 for overflow), NaN is not propagated.
 
@@ -23,20 +23,20 @@ const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 pub const X_MIN: f64 = -708.0;
 pub const X_MAX: f64 = 709.0;
 
-/// 1/k! for k = 2 … 13.
-const INV_FACT: [f64; 12] = [
-    1.0 / 2.0,
-    1.0 / 6.0,
-    1.0 / 24.0,
-    1.0 / 120.0,
-    1.0 / 720.0,
-    1.0 / 5040.0,
-    1.0 / 40320.0,
-    1.0 / 362880.0,
-    1.0 / 3628800.0,
-    1.0 / 39916800.0,
-    1.0 / 479001600.0,
-    1.0 / 6227020800.0,
+/// e^r ≈ 1 + r + r² P(r) on |r| ≤ ln2/2, P of degree 10: SLEEF's minimax coefficients
+/// (Shibata & Petrogalli, SLEEF `xexp`, u10), highest degree last.
+const P: [f64; 11] = [
+    0.5,
+    0.166_666_666_666_666_851_703_837,
+    0.041_666_666_666_666_504_759_142_2,
+    0.008_333_333_333_316_527_216_649_84,
+    0.001_388_888_888_897_744_922_079_62,
+    0.000_198_412_698_960_509_205_564_975,
+    2.480_158_715_923_547_299_879_1e-5,
+    2.755_723_629_119_288_276_294_23e-6,
+    2.755_739_112_349_004_718_933_38e-7,
+    2.511_129_308_928_765_186_106_61e-8,
+    2.088_606_211_072_836_875_363_41e-9,
 ];
 
 /// e^x (see the module notes).
@@ -48,21 +48,19 @@ pub fn exp(x: f64) -> f64 {
     let shifted = x * LOG2E + ROUND_MAGIC;
     let n = shifted - ROUND_MAGIC; // round(x / ln2), exactly representable
     let r = (x - n * LN2_HI) - n * LN2_LO;
-    // e^r = 1 + (r + r² P(r)), P(r) = Σ_{k=2}^{13} r^{k−2}/k! by Estrin's scheme (pairs, then
-    // r², r⁴, r⁸): a dependency chain of depth 4 instead of Horner's 12, so the loop is not
-    // latency-bound. The 1 is added last, so the rounding of the small part stays small.
-    let c = &INV_FACT;
+    // e^r = 1 + (r + r² P(r)) with P by Estrin's scheme (pairs, then r², r⁴, r⁸): a
+    // dependency chain of depth 4 instead of Horner's 10, so the loop is not latency-bound.
+    // The 1 is added last, so the rounding of the small part stays small.
     let (r2, r4) = (r * r, r * r * (r * r));
     let r8 = r4 * r4;
-    let p01 = c[0] + c[1] * r;
-    let p23 = c[2] + c[3] * r;
-    let p45 = c[4] + c[5] * r;
-    let p67 = c[6] + c[7] * r;
-    let p89 = c[8] + c[9] * r;
-    let p1011 = c[10] + c[11] * r;
+    let p01 = P[0] + P[1] * r;
+    let p23 = P[2] + P[3] * r;
+    let p45 = P[4] + P[5] * r;
+    let p67 = P[6] + P[7] * r;
+    let p89 = P[8] + P[9] * r;
     let q0 = p01 + p23 * r2;
     let q1 = p45 + p67 * r2;
-    let q2 = p89 + p1011 * r2;
+    let q2 = p89 + P[10] * r2;
     let poly = (q0 + q1 * r4) + q2 * r8;
     let er = 1.0 + (r + r2 * poly);
     // 2^n: the low bits of `shifted` hold 2^51 + n; n + 1023 shifted into the exponent field.

@@ -24,8 +24,8 @@ pub fn force_velocity(v_norm: f64) -> f64 {
     2.0 / (1.0 + fastexp::exp(-2.0 * v_norm))
 }
 
-/// e^5, the normaliser of eq. (8).
-const E5: f64 = 148.413_159_102_576_6;
+/// 1/e^5, the normaliser of eq. (8) (a product, not a division, in the vector loop).
+const INV_E5: f64 = 6.737_946_999_085_467e-3;
 
 /// Passive elastic force over F_max, eq. (8). Branch-free (selects), so the muscle loop
 /// vectorises.
@@ -36,7 +36,7 @@ pub fn passive_elastic(l_norm: f64, law: PassiveLaw) -> f64 {
     let e = fastexp::exp(10.0 * (stretch - 1.0));
     match law {
         // (e^{10(l̃−1)} − 1)/e^5 for l̃ > 1 (0 at l̃ ≤ 1: e^0 − 1 = 0 exactly), held above 1.5.
-        PassiveLaw::Continuous => (e - 1.0) / E5,
+        PassiveLaw::Continuous => (e - 1.0) * INV_E5,
         // The scan's form: 0 below 1, e^{10(l̃−1)}/e^5 on [1, 1.5], 1 above.
         PassiveLaw::PaperScan => {
             if l_norm < 1.0 {
@@ -44,7 +44,7 @@ pub fn passive_elastic(l_norm: f64, law: PassiveLaw) -> f64 {
             } else if l_norm > 1.5 {
                 1.0
             } else {
-                e / E5
+                e * INV_E5
             }
         }
     }

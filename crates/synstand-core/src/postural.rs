@@ -8,39 +8,72 @@
 use crate::model::Postural;
 use crate::skeletal::Vec4;
 
-/// Error samples x̂ − x at the accepted steps t0 + n·dt.
+/// Error samples x̂ − x at the accepted steps t0 + n·dt, in a ring buffer: only the most
+/// recent `capacity` samples (rounded up to a power of two) are kept, which is all the
+/// controller reads when capacity ≥ λ/dt + 2. A small buffer instead of the whole history
+/// keeps a simulation's memory in cache and off the allocator's mmap path (which serialised
+/// parallel sweeps on page faults).
 #[derive(Debug, Clone, Default)]
 pub struct DelayLine {
     pub t0_s: f64,
     pub dt_s: f64,
-    pub q_err: Vec<Vec4>,
-    pub qd_err: Vec<Vec4>,
+    /// Samples pushed so far (sample n is at t0 + n·dt).
+    len: usize,
+    mask: usize,
+    q_err: Vec<Vec4>,
+    qd_err: Vec<Vec4>,
 }
 
 impl DelayLine {
     pub fn new(t0_s: f64, dt_s: f64, capacity: usize) -> Self {
-        DelayLine { t0_s, dt_s, q_err: Vec::with_capacity(capacity), qd_err: Vec::with_capacity(capacity) }
+        let cap = capacity.max(2).next_power_of_two();
+        DelayLine { t0_s, dt_s, len: 0, mask: cap - 1, q_err: vec![Vec4::zeros(); cap], qd_err: vec![Vec4::zeros(); cap] }
+    }
+
+    /// The buffer sized for a delay of `delay_s` at step `dt_s`.
+    pub fn for_delay(t0_s: f64, dt_s: f64, delay_s: f64) -> Self {
+        let lag_steps = if delay_s > 0.0 { (delay_s / dt_s).ceil() as usize } else { 0 };
+        DelayLine::new(t0_s, dt_s, lag_steps + 3)
     }
 
     pub fn push(&mut self, q_err: Vec4, qd_err: Vec4) {
-        self.q_err.push(q_err);
-        self.qd_err.push(qd_err);
+        let slot = self.len & self.mask;
+        self.q_err[slot] = q_err;
+        self.qd_err[slot] = qd_err;
+        self.len += 1;
     }
 
-    /// (Δq, Δq̇) at time t (linear between samples; held before the first and after the last).
+    /// Samples pushed so far.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// (Δq, Δq̇) at time t (linear between samples; held before the first and after the last;
+    /// before the oldest kept sample, that one is held). Panics if nothing was pushed.
     pub fn at(&self, t: f64) -> (Vec4, Vec4) {
-        let n = self.q_err.len();
+        let n = self.len;
+        assert!(n > 0, "DelayLine::at before the first push");
+        let get = |i: usize| (self.q_err[i & self.mask], self.qd_err[i & self.mask]);
         let x = ((t - self.t0_s) / self.dt_s).max(0.0);
         let i = x as usize; // x ≥ 0: truncation is floor (and no libm call)
         if i + 1 >= n {
-            return (self.q_err[n - 1], self.qd_err[n - 1]);
+            return get(n - 1);
+        }
+        let oldest = n.saturating_sub(self.mask + 1);
+        if i < oldest {
+            return get(oldest);
         }
         let f = x - i as f64;
         // Snap to the sample when the stage time lands on it up to rounding.
         if f < 1e-9 {
-            return (self.q_err[i], self.qd_err[i]);
+            return get(i);
         }
-        (self.q_err[i] * (1.0 - f) + self.q_err[i + 1] * f, self.qd_err[i] * (1.0 - f) + self.qd_err[i + 1] * f)
+        let ((q0, qd0), (q1, qd1)) = (get(i), get(i + 1));
+        (q0 * (1.0 - f) + q1 * f, qd0 * (1.0 - f) + qd1 * f)
     }
 }
 

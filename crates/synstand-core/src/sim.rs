@@ -122,7 +122,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
     let steps = (duration / h).round() as usize;
     let mut x = initial_state(m);
     let t0 = 0.0;
-    let mut delay = DelayLine::new(t0, h, steps + 1);
+    let mut delay = DelayLine::for_delay(t0, h, m.postural.delay_s);
     let push_error = |delay: &mut DelayLine, t: f64, x: &State| {
         let (qr, qdr) = reference::sample(&m.reference, t);
         delay.push(qr - part(x, 0), qdr - part(x, 1));

@@ -3,6 +3,7 @@
 //! simulation with λ = 0.1 s and a step in the reference.
 
 
+use crate::common;
 use synstand_core::model::{Model, Reference};
 use synstand_core::postural::{postural_torque, DelayLine};
 use synstand_core::reference;
@@ -236,4 +237,24 @@ fn a_delay_between_steps_is_interpolated_linearly() {
     println!("λ = 100.5 steps: Δτ_knee {} then {} (K_P Δ = {})", d(half), d(half + 1), kp * delta);
     assert!((d(half) - 0.5 * kp * delta).abs() < 0.01 * kp * delta, "half-way: {}", d(half));
     assert!((d(half + 1) - kp * delta).abs() < 0.01 * kp * delta, "full: {}", d(half + 1));
+}
+
+#[test]
+fn ring_buffer_reads_what_the_whole_history_reads_within_its_span() {
+    // The simulation keeps only ≈ λ/dt samples; reading at t − λ must equal a line that kept
+    // everything, bitwise, at every stage time (on, between and beyond samples).
+    let mut rng = common::Rng::new(3);
+    let (mut short, mut whole) = (DelayLine::for_delay(0.0, H, 0.1), DelayLine::new(0.0, H, 5000));
+    for n in 0..4000 {
+        let (a, b) = (rng.vec4(-1.0, 1.0), rng.vec4(-5.0, 5.0));
+        short.push(a, b);
+        whole.push(a, b);
+        let t = n as f64 * H;
+        for stage_t in [t, t + 0.5 * H, t + H] {
+            assert_eq!(short.at(stage_t - 0.1), whole.at(stage_t - 0.1), "n = {n}");
+        }
+    }
+    assert_eq!(short.len(), 4000);
+    // Older than the kept span: the oldest kept sample is held (never read by the simulation).
+    assert_eq!(short.at(0.5), short.at(3.999 - 0.127));
 }
