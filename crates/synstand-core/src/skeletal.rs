@@ -268,48 +268,46 @@ pub fn rigid_forward_dynamics(chain: &Chain, q: &Vec4, qd: &Vec4, tau: &Vec4) ->
     solve_spd4(&m, &(tau - bias))
 }
 
-/// x = M⁻¹ b for a symmetric positive definite 4×4 M by its Cholesky factor M = L Lᵀ, written
-/// out (nalgebra's generic factorisation costs several times more at this size). Reads the
-/// lower triangle. None if M is not positive definite (or not finite).
+/// x = M⁻¹ b for a symmetric positive definite 4×4 M, by the adjugate: x = adj(M) b / det M
+/// from the twelve 2×2 minors of the top and bottom row pairs (Laplace expansion along them).
+/// Why not a Cholesky factorisation: its square roots and divisions form one serial chain
+/// (≈ 25 % of a derivative evaluation measured); here everything but the one division is
+/// independent products. M is well conditioned (segment inertias), so the adjugate loses
+/// nothing measurable (tested against nalgebra's Cholesky). None unless M passes Sylvester's
+/// criterion (all leading minors > 0; false for NaN), i.e. is positive definite.
 #[inline(always)]
 pub fn solve_spd4(m: &Mat4, b: &Vec4) -> Option<Vec4> {
-    let mut l = [[0.0; 4]; 4];
-    for j in 0..4 {
-        let mut d = m[(j, j)];
-        for p in 0..j {
-            d -= l[j][p] * l[j][p];
-        }
-        if !(d > 0.0) || !d.is_finite() {
-            return None;
-        }
-        let ljj = d.sqrt();
-        l[j][j] = ljj;
-        for i in j + 1..4 {
-            let mut v = m[(i, j)];
-            for p in 0..j {
-                v -= l[i][p] * l[j][p];
-            }
-            l[i][j] = v / ljj;
-        }
+    let a = |r: usize, c: usize| m[(r, c)];
+    // 2×2 minors of rows 0–1 (s) and rows 2–3 (c), columns (i, j).
+    let s0 = a(0, 0) * a(1, 1) - a(1, 0) * a(0, 1);
+    let s1 = a(0, 0) * a(1, 2) - a(1, 0) * a(0, 2);
+    let s2 = a(0, 0) * a(1, 3) - a(1, 0) * a(0, 3);
+    let s3 = a(0, 1) * a(1, 2) - a(1, 1) * a(0, 2);
+    let s4 = a(0, 1) * a(1, 3) - a(1, 1) * a(0, 3);
+    let s5 = a(0, 2) * a(1, 3) - a(1, 2) * a(0, 3);
+    let c5 = a(2, 2) * a(3, 3) - a(3, 2) * a(2, 3);
+    let c4 = a(2, 1) * a(3, 3) - a(3, 1) * a(2, 3);
+    let c3 = a(2, 1) * a(3, 2) - a(3, 1) * a(2, 2);
+    let c2 = a(2, 0) * a(3, 3) - a(3, 0) * a(2, 3);
+    let c1 = a(2, 0) * a(3, 2) - a(3, 0) * a(2, 2);
+    let c0 = a(2, 0) * a(3, 1) - a(3, 0) * a(2, 1);
+    let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
+    // Leading 3×3 minor, by the first row.
+    let minor3 = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1)) - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0))
+        + a(0, 2) * (a(1, 0) * a(2, 1) - a(1, 1) * a(2, 0));
+    if !(a(0, 0) > 0.0 && s0 > 0.0 && minor3 > 0.0 && det > 0.0 && det.is_finite()) {
+        return None;
     }
-    // L y = b, then Lᵀ x = y.
-    let mut y = [0.0; 4];
-    for i in 0..4 {
-        let mut v = b[i];
-        for p in 0..i {
-            v -= l[i][p] * y[p];
-        }
-        y[i] = v / l[i][i];
-    }
-    let mut x = Vec4::zeros();
-    for i in (0..4).rev() {
-        let mut v = y[i];
-        for p in i + 1..4 {
-            v -= l[p][i] * x[p];
-        }
-        x[i] = v / l[i][i];
-    }
-    Some(x)
+    let inv_det = 1.0 / det;
+    // Rows of adj(M).
+    let adj = [
+        [a(1, 1) * c5 - a(1, 2) * c4 + a(1, 3) * c3, -a(0, 1) * c5 + a(0, 2) * c4 - a(0, 3) * c3, a(3, 1) * s5 - a(3, 2) * s4 + a(3, 3) * s3, -a(2, 1) * s5 + a(2, 2) * s4 - a(2, 3) * s3],
+        [-a(1, 0) * c5 + a(1, 2) * c2 - a(1, 3) * c1, a(0, 0) * c5 - a(0, 2) * c2 + a(0, 3) * c1, -a(3, 0) * s5 + a(3, 2) * s2 - a(3, 3) * s1, a(2, 0) * s5 - a(2, 2) * s2 + a(2, 3) * s1],
+        [a(1, 0) * c4 - a(1, 1) * c2 + a(1, 3) * c0, -a(0, 0) * c4 + a(0, 1) * c2 - a(0, 3) * c0, a(3, 0) * s4 - a(3, 1) * s2 + a(3, 3) * s0, -a(2, 0) * s4 + a(2, 1) * s2 - a(2, 3) * s0],
+        [-a(1, 0) * c3 + a(1, 1) * c1 - a(1, 2) * c0, a(0, 0) * c3 - a(0, 1) * c1 + a(0, 2) * c0, -a(3, 0) * s3 + a(3, 1) * s1 - a(3, 2) * s0, a(2, 0) * s3 - a(2, 1) * s1 + a(2, 2) * s0],
+    ];
+    let row = |i: usize| (adj[i][0] * b[0] + adj[i][1] * b[1] + adj[i][2] * b[2] + adj[i][3] * b[3]) * inv_det;
+    Some(Vec4::new(row(0), row(1), row(2), row(3)))
 }
 
 /// Rigid-body inverse dynamics: τ = I θ̈ + h + g.

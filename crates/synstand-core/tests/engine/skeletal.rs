@@ -180,7 +180,7 @@ fn whole_body_com_option_adds_the_fixed_feet() {
 }
 
 #[test]
-fn written_out_cholesky_solve_matches_nalgebra_and_refuses_indefinite_matrices() {
+fn adjugate_solve_matches_nalgebra_cholesky_and_refuses_indefinite_matrices() {
     use synstand_core::skeletal::{solve_spd4, Mat4};
     let mut rng = common::Rng::new(5);
     for _ in 0..500 {
