@@ -88,3 +88,54 @@ def test_shape_report_covers_model_md_ranges(model):
     assert all(np.isfinite(v) for v in rep.values())
     # the final posture's CoM is the model's CoM of the last reference sample
     assert rep["final_com_x_m"] == pytest.approx(float(model.com(model.reference()["q"][-1])[0]))
+
+
+@pytest.fixture(scope="module")
+def default_subject_extraction(tmp_path_factory):
+    """The done-when of issue 3: `synstand subject generate --trials 17 --seed 0` (ground truth: the
+    provisional set) + `synstand extract` (defaults). ≈ 15 s."""
+    d = tmp_path_factory.mktemp("default_subject")
+    truth = subject.provisional_model()
+    s = subject.generate(d, n_trials=17, seed=0, model=truth)
+    ex = synergy.from_trials(s["trials"], model=synstand.Model.default(), restarts=10, seed=0)
+    return truth, ex
+
+
+def test_default_subject_extraction_chooses_four_synergies_in_the_paper_roles(default_subject_extraction):
+    from synstand import nominal
+
+    truth, ex = default_subject_extraction
+    a = ex.analysis
+    assert a.n == 4, {k: round(float(v.mean()), 4) for k, v in a.r2.items()}
+    assert a.choice.step_delta[3] >= synergy.DELTA_R2 and a.choice.mean_r2[4] >= synergy.R2_THRESHOLD
+    w_true, _ = subject.model_synergies(truth)
+    idx, cos = synergy.match(w_true, ex.W12)
+    assert idx == [0, 1, 2, 3] and cos.min() >= 0.9, (idx, cos)  # activation order (peak of C) = the truth's order
+    # the paper's role numbering is the activation order here
+    w0, _ = nominal.template_synergies(ex.t_seat_off_model_s)
+    assert nominal.match_roles(ex.W12, w0).tolist() == [0, 1, 2, 3]
+    names = list(synstand._core.MUSCLE_NAMES)
+    for j, role in enumerate(("RA", "TA", "VAS", "SOL")):
+        w = ex.W12[:, j]
+        assert w[names.index(role)] >= 0.5 * w.max(), (j + 1, role, dict(zip(names, w.round(2))))
+
+
+def test_default_model_nominal_set_is_the_extraction_of_the_default_subject(default_subject_extraction):
+    """models/nominal_synergies.toml is what `make nominal` extracts from the reference subject."""
+    _, ex = default_subject_extraction
+    syn = synstand.Model.default().synergies()
+    w = np.stack([np.asarray(s["weights"], float) for s in syn], axis=1)
+    assert w.shape == (12, 4)
+    np.testing.assert_allclose(w, ex.W12, atol=1e-9)
+    for s, tr in zip(syn, ex.patterns_sim()):
+        np.testing.assert_allclose(s["trapezoid"], [tr[k] for k in ("onset_s", "rise_end_s", "plateau_end_s", "offset_s", "amplitude")], atol=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "known gap: the ground truth (provisional set) has ES 0.11 of VAS in S3 (its torque-aware refit moved the lumbar "
+    "extension to S2's ES 0.33/LD 0.92 and put RA 0.66 into S3), so the extraction recovers VAS + GMA + RA, not VAS + ES"))
+def test_default_subject_s3_is_vas_and_es(default_subject_extraction):
+    _, ex = default_subject_extraction
+    names = list(synstand._core.MUSCLE_NAMES)
+    w = ex.W12[:, 2]
+    assert w[names.index("ES")] >= 0.5 * w.max()

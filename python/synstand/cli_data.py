@@ -36,7 +36,7 @@ def subject_group() -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True, help="output folder")
 @click.option("--model", "model_path", type=click.Path(exists=True, dir_okay=False), default=None, help="model TOML (default: the default model)")
 @click.option("--synergies", "syn_path", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="ground-truth synergy file (default: the model's synergies)")
+              help="ground-truth synergy file (default: models/provisional_synergies.toml for the default model, else the model's synergies)")
 @click.option("--no-torque-consistency", is_flag=True, help="EMG from the synergy drive itself, not its projection onto the motion's torques")
 def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, syn_path: str | None, no_torque_consistency: bool) -> None:
     """Write TRIALS synthetic trials (C3D: markers 200 Hz, seat and feet plates, EMG 1 kHz) + ground truth."""
@@ -47,6 +47,8 @@ def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, sy
     model = _model(model_path)
     if syn_path:
         model = model.with_synergies(syn_path)
+    elif model_path is None:  # the default model's nominal set is extracted from this subject: its truth is the provisional set
+        model = model.with_synergies(subject.PROVISIONAL_SYNERGIES)
     with _progress() as prog:
         task = prog.add_task("generating trials", total=n_trials)
         s = subject.generate(out, n_trials=n_trials, seed=seed, model=model, torque_consistent=not no_torque_consistency,
@@ -84,11 +86,12 @@ def synergies_cmd(out: Path, n_trials: int, seed: int, restarts: int, keep: Path
     from synstand import subject, synergy
 
     model = _model(model_path)
+    truth = model if model_path is not None else model.with_synergies(subject.PROVISIONAL_SYNERGIES)
     with tempfile.TemporaryDirectory() as tmp:
         folder = keep if keep is not None else Path(tmp)
         with _progress() as prog:
             task = prog.add_task("generating trials", total=n_trials)
-            s = subject.generate(folder, n_trials=n_trials, seed=seed, model=model, progress=lambda d, t: prog.update(task, completed=d))
+            s = subject.generate(folder, n_trials=n_trials, seed=seed, model=truth, progress=lambda d, t: prog.update(task, completed=d))
             tasks = {}
 
             def cb(stage, done, total):
@@ -110,8 +113,10 @@ def _recovery(con, ex, truth: Path) -> None:
 
     d = synergy.read_synergy_toml(truth)
     gt = d["W"]
-    gen_sources = d["provenance"].get("model_sources", {})
-    if gen_sources and gen_sources != ex.model_info.get("sources", {}):
+    # the synergy files may differ (the subject's truth is the provisional set); the motion must not
+    strip = lambda src: {k: v for k, v in src.items() if "synergies" not in k}  # noqa: E731
+    gen_sources = strip(d["provenance"].get("model_sources", {}))
+    if gen_sources and gen_sources != strip(ex.model_info.get("sources", {})):
         con.print("[yellow]note: the trials were generated with a different model version (data hashes differ) than the one used "
                   "for this extraction[/yellow]", soft_wrap=True)
     rows = ex.prepared.measured if ex.source == "emg" else np.ones(12, bool)
@@ -207,7 +212,9 @@ def _summary(ex, out: Path) -> None:
               help="analyse eq. (15) activations (paper) or the normalised EMG envelopes")
 @click.option("--patterns", type=click.Choice(["trapezoid", "sampled"]), default="trapezoid", show_default=True)
 @click.option("--open-loop", is_flag=True, help="muscles supply the whole needed torque (do not subtract the closed loop's along the motion)")
-def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n_forced, window, source, patterns, open_loop) -> None:
+@click.option("--muscle-scale", type=click.Choice(["peak", "none"]), default="peak", show_default=True,
+              help="NMF of each muscle scaled to its session peak (then mapped back to activation units), or of the raw activations")
+def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n_forced, window, source, patterns, open_loop, muscle_scale) -> None:
     """Extract a synergy model from TRIALS (C3D) and write it as OUT."""
     from synstand import synergy
 
@@ -225,7 +232,8 @@ def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n
             prog.update(tasks[stage], completed=done, total=total)
 
         ex = synergy.from_trials(list(trials), mapping=mapping, model=model, window_s=win, n_range=range(1, n_max + 1), restarts=restarts,
-                                 seed=seed, n=n_forced, source=source, closed_loop=not open_loop, progress=cb)
+                                 seed=seed, n=n_forced, source=source, closed_loop=not open_loop, muscle_scale=muscle_scale,
+                                 progress=cb)
     path = synergy.write_extraction(out, ex, kind=patterns)
     _summary(ex, path)
 

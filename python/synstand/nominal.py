@@ -14,6 +14,22 @@
 6. a torque-aware refit: W and the trapezoid times adjusted by bounded least squares so that
    the synergies' muscle torques along the reference match the needed ones (trapezoids alone
    miss them by up to ±25 N·m, MODEL.md) — what remains is left to feedback.
+
+Steps 1–6 give the **provisional** set (`models/provisional_synergies.toml`, issue 2). It is the
+reference subject's ground truth, not the model's nominal set. The nominal set (issue 3, item 7)
+is the **EMG-tracking** one, obtained the way a lab's would be:
+
+7. the reference subject (`synstand.subject.generate`, 17 trials, the seed) is generated from the
+   provisional set on the new reference motion, in a temporary folder;
+8. the paper's extraction runs on those C3D files (`synstand.synergy.from_trials`: EMG chain,
+   kinematics, inverse dynamics minus the closed loop, eq. (15), NMF N = 1 … 8 with the paper's
+   choice of N, trapezoids), exactly as `synstand extract` does;
+9. when four synergies are found they are numbered by the paper's roles (cosine assignment to the
+   template roles below) and written, with the extraction's provenance, as
+   `models/nominal_synergies.toml`. No refit: the extracted set is used as extracted.
+
+The provisional set depends only on the reference motion and the closed loop, and the
+extraction only on it and the seed, so regenerating gives the same bytes.
 """
 
 from __future__ import annotations
@@ -263,33 +279,71 @@ def update_hashes(model_toml: Path, names=("nominal_synergies.toml", "reference_
     model_toml.write_text(text)
 
 
+def extract_nominal(model_provisional: Model, path: Path, seed: int = 0, n_trials: int = 17, restarts: int = 10):
+    """Steps 7–9: the reference subject from the provisional set → extraction → role numbering →
+    the synergy file at `path`. Returns the extraction (`synergy.TrialsExtraction`)."""
+    import tempfile
+
+    from synstand import subject, synergy
+
+    with tempfile.TemporaryDirectory() as tmp:
+        s = subject.generate(tmp, n_trials=n_trials, seed=seed, model=model_provisional)
+        ex = synergy.from_trials(s["trials"], model=model_provisional, restarts=restarts, seed=seed)
+        a = ex.analysis
+        numbering = "activation order (N ≠ 4)"
+        if a.n == len(TEMPLATE_SYNERGIES):
+            w0, _ = template_synergies(ex.t_seat_off_model_s)
+            order = match_roles(ex.W12, w0)
+            a.W, a.C, a.trapezoids = a.W[:, order], a.C[:, order], [a.trapezoids[j] for j in order]
+            ex.W12 = ex.W12[:, order]
+            numbering = f"paper roles (cosine assignment to the template roles S1 RA, S2 TA, S3 VAS+ES, S4 SOL); activation-order index {order.tolist()}"
+        synergy.write_extraction(path, ex, extra_provenance={
+            "generator": "synstand.nominal: EMG-tracking nominal set = synstand extract of the reference subject",
+            "ground_truth": "provisional_synergies.toml (synstand.nominal steps 1-6)",
+            "subject": {"n_trials": n_trials, "seed": seed, "nmf_restarts": restarts},
+            "numbering": numbering,
+            "refit": "none (the extracted set as extracted)",
+            "command": "python -m synstand.nominal --out models",
+        })
+    return ex
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m synstand.nominal", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="models", help="folder of default.toml (written in place)")
     ap.add_argument("--synergies", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--trials", type=int, default=17, help="reference subject trials for the extraction")
+    ap.add_argument("--restarts", type=int, default=10, help="NMF restarts of the extraction")
     args = ap.parse_args(argv)
     out = Path(args.out)
     model = Model.from_toml(out / "default.toml")
     fit = derive(model, args.synergies, args.seed)
     write_reference_csv(out / "reference_motion.csv", fit.t, fit.q, fit.qd)
     prov = {
-        "generator": "synstand.nominal",
+        "generator": "synstand.nominal (provisional set: static optimisation → NMF → trapezoids → torque-aware refit)",
+        "role": "ground truth of the reference subject; NOT the default model's nominal set (that is extracted from the subject)",
         "source": "reference subject motion (synthetic; not the paper's recordings)",
         "n_synergies": args.synergies,
         "seed": args.seed,
         "impedance_form": dict(model.choices())["impedance.form"],
     }
-    write_synergy_toml(out / "nominal_synergies.toml", fit.W, fit.trapezoids, prov)
+    write_synergy_toml(out / "provisional_synergies.toml", fit.W, fit.trapezoids, prov)
+    update_hashes(out / "default.toml", ("reference_motion.csv",))
+    print(f"wrote {out / 'reference_motion.csv'} and {out / 'provisional_synergies.toml'}")
+    provisional = Model.from_toml(out / "default.toml").with_synergies(out / "provisional_synergies.toml")
+    ex = extract_nominal(provisional, out / "nominal_synergies.toml", args.seed, args.trials, args.restarts)
     update_hashes(out / "default.toml")
-    print(f"wrote {out / 'reference_motion.csv'} and {out / 'nominal_synergies.toml'}")
+    r2 = {k: round(float(v.mean()), 4) for k, v in ex.analysis.r2.items()}
+    print(f"wrote {out / 'nominal_synergies.toml'} (extracted from the reference subject: N = {ex.analysis.n}, mean R² by N {r2})")
     # Variants with another impedance get their own synergies, fitted with that impedance in
-    # the loop, on the same reference motion.
+    # the loop, on the same reference motion (provisional-type derivation, steps 1–6).
     for variant_file, synergy_file in VARIANT_SYNERGIES.items():
         update_hashes(out / variant_file, (synergy_file,))  # the variant loads with its old set
         variant = Model.from_toml(out / variant_file)
         vfit = derive(variant, args.synergies, args.seed, reference=(fit.t, fit.q, fit.qd, fit.qdd))
         prov["impedance_form"] = dict(variant.choices())["impedance.form"]
+        prov["role"] = "the variant's nominal set (derived in closed loop with its impedance; steps 1–6)"
         write_synergy_toml(out / synergy_file, vfit.W, vfit.trapezoids, prov)
         update_hashes(out / variant_file, (synergy_file,))
         print(f"wrote {out / synergy_file}")

@@ -262,7 +262,9 @@ def run(
     if trials_dir is None:
         tdir = out / "trials"
         step("generating the reference subject's trials", 0, n_trials)
-        gen = subject.generate(tdir, n_trials=n_trials, seed=seed, model=base, progress=lambda d, t: step("generating the reference subject's trials", d, t))
+        # The default model's nominal set is extracted from this subject: its ground truth is the provisional set.
+        truth = subject.provisional_model(base) if model_path is None else base
+        gen = subject.generate(tdir, n_trials=n_trials, seed=seed, model=truth, progress=lambda d, t: step("generating the reference subject's trials", d, t))
         paths = [Path(p) for p in gen["trials"]]
         source = f"reference subject generated here ({n_trials} trials, seed {seed}) in {tdir}"
     else:

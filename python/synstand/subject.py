@@ -48,13 +48,25 @@ from scipy.interpolate import CubicSpline
 
 from synstand import io as sio
 from synstand._core import MUSCLE_NAMES
-from synstand.model import Model
+from synstand.model import MODELS_DIR, Model
 
 MARKER_RATE_HZ = 200.0
 ANALOG_RATE_HZ = 1000.0
 LAB_ORIGIN = (0.5, 0.2)  # ankle at X = 0.5 m forward, Y = 0.2 m lateral
 SYNTHETIC_NOTE = ("synthetic reference subject: trials built from known synergies; recovering them shows the pipeline "
                   "recovers what was put in, not the paper's physiology")
+
+
+#: The reference subject's ground truth for the default model: the provisional synergy set that
+#: `python -m synstand.nominal` derives from the reference motion (static optimisation → NMF →
+#: trapezoids → torque-aware refit). The default model's own nominal set is *extracted* from
+#: trials generated with this set, so the truth never depends on the file it regenerates.
+PROVISIONAL_SYNERGIES = MODELS_DIR / "provisional_synergies.toml"
+
+
+def provisional_model(model: Model | None = None) -> Model:
+    """`model` (default: the default model) driven by the provisional set (the subject's ground truth)."""
+    return (Model.default() if model is None else model).with_synergies(PROVISIONAL_SYNERGIES)
 
 
 @dataclass(frozen=True)

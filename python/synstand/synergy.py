@@ -343,6 +343,7 @@ def extract(
     tol: float = 1e-6,
     solver: str = "hals",
     max_nmf_samples: int | None = 500,
+    muscle_scale: str = "none",
     progress: Any | None = None,
 ) -> SynergyAnalysis:
     """Synergy analysis of activations (trials, muscles, samples) or (muscles, samples).
@@ -356,8 +357,20 @@ def extract(
     this many (None: all). The activations are 25 Hz envelopes, so 2001 samples over 2 s decimated to
     401 (200 Hz) lose nothing the fit can see; C is then computed at every sample by non-negative
     projection on the fitted W. `progress(done, total)` is called after each N.
+
+    `muscle_scale`: "none" (default) factorises the activations as given; "peak" divides each
+    muscle by its peak over all trials and samples before steps 1–3 (common synergy practice: a
+    muscle's variance then counts on its own scale, so a weakly activated muscle such as SOL in
+    quiet standing is not drowned by the strongly activated ones). R² and the choice of N then
+    refer to the scaled data; W is mapped back to activation units (W ← diag(peak) W, columns
+    renormalised to unit max, C rescaled), so W C still approximates the activations.
     """
     a = _as_3d(activations)
+    if muscle_scale not in ("none", "peak"):
+        raise ValueError(f"muscle_scale = {muscle_scale!r}: allowed 'none' or 'peak'")
+    peak = a.max(axis=(0, 2)) if muscle_scale == "peak" else np.ones(a.shape[1])
+    peak = np.where(peak > 0, peak, 1.0)
+    a = a / peak[None, :, None]
     n_trials, n_muscles, n_samples = a.shape
     ns = sorted({int(k) for k in n_range})
     if not ns or ns[0] < 1 or ns[-1] > n_muscles:
@@ -387,11 +400,16 @@ def extract(
     if progress is not None:
         progress(total, total)
     pooled = r2(np.concatenate(list(a), axis=1), w, np.concatenate(list(c), axis=1))
+    if muscle_scale != "none":  # back to activation units: W ← diag(peak) W, unit-max columns, C rescaled
+        w = w * peak[:, None]
+        s_w = w.max(axis=0)
+        s_w = np.where(s_w > 0, s_w, 1.0)
+        w, c = w / s_w, c * s_w[None, :, None]
     mean_c = c.mean(axis=0)
     traps = [fit_trapezoid(tt, mean_c[j]) for j in range(chosen)]
     settings = dict(n_range=ns, restarts=int(restarts), seed=int(seed), max_iter=int(max_iter), tol=float(tol), solver=solver,
                     init="random uniform", nmf_sample_step=int(step), w_normalisation="unit max", n_rule=choice.rule,
-                    n_forced=n is not None)
+                    n_forced=n is not None, muscle_scale=muscle_scale)
     return SynergyAnalysis(chosen, w, c, r2_by_n, choice, traps, tt, pooled, settings)
 
 
@@ -586,14 +604,16 @@ def from_trials(
     n: int | None = None,
     source: str = "activations",
     closed_loop: bool = True,
+    muscle_scale: str = "peak",
     progress: Any | None = None,
 ) -> TrialsExtraction:
     """C3D trials → EMG envelopes, kinematics, inverse dynamics, eq. (15) → synergy analysis.
 
     `mapping`: a label-mapping file or dict (default: `mapping.toml` beside the first trial if there
     is one, else `io.DEFAULT_MAPPING`). `source`: analyse the eq. (15) activations (12 muscles, the
-    paper's pipeline) or the normalised EMG envelopes of the recorded muscles only. `progress(stage,
-    done, total)`."""
+    paper's pipeline) or the normalised EMG envelopes of the recorded muscles only. `muscle_scale`
+    (`extract`): "peak" (default) factorises each muscle scaled to its peak over the session, "none"
+    the activations in activation units. `progress(stage, done, total)`."""
     from synstand import inverse, io as sio
     from synstand.model import Model
 
@@ -616,7 +636,7 @@ def from_trials(
                            progress=(lambda d, t: progress("kinematics", d, t)) if progress else None)
     data = prep.activations if source == "activations" else prep.envelopes
     ana = extract(data, n_range=[k for k in n_range if k <= data.shape[1]], restarts=restarts, seed=seed, t=prep.t_rel, n=n,
-                  progress=(lambda d, t: progress("nmf", d, t)) if progress else None)
+                  muscle_scale=muscle_scale, progress=(lambda d, t: progress("nmf", d, t)) if progress else None)
     if source == "activations":
         w12 = ana.W
     else:
