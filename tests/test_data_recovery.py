@@ -16,9 +16,9 @@ def model():
 
 
 BORDERLINE_N3 = pytest.mark.xfail(strict=True, reason=(
-    "known gap (issue note): at the synthetic EMG's noise floor the paper's rule is borderline for "
-    "the constructed N = 3 set: ΔR² 3→4 = 0.0100 on the calibrated default (0.0098 before it), "
-    "against the rule's 0.01, so N = 4 is chosen"))
+    "known gap (issue note): at the synthetic EMG's noise floor the paper's rule misses the constructed N = 3 set: "
+    "with the default per-muscle peak scaling before NMF, R²(3) = 0.935 < 0.95 (the weakly activated muscles' EMG "
+    "noise counts on their own scale), so N = 4; unscaled (muscle_scale='none') ΔR² 3→4 = 0.0100, against the rule's 0.01"))
 
 
 @pytest.mark.parametrize("n_true", [pytest.param(3, marks=BORDERLINE_N3), 4, 5])
@@ -60,9 +60,9 @@ def test_generated_trials_carry_the_model_motion_and_forces(tmp_path, model):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "known gap (issue note): with the own-posture impedance in the loop, the torque-consistent "
-    "projection of the N = 4 truth is not of rank 4 (R² by N 0.632/0.895/0.947/0.965/…; the rule "
-    "picks 5)"))
+    "known gap (issue note): the open-loop torque-consistent projection of this N = 4 truth (NMF of the min Σm² "
+    "activations) is not of rank 4: R² by N 0.648/0.825/0.915/0.954/0.968 with the default peak scaling "
+    "(ΔR² 4→5 = 0.014), 0.632/0.895/0.947/0.965/0.979 unscaled; the rule picks 5 either way"))
 def test_full_chain_through_eq15_recovers_torque_consistent_synergies(tmp_path, model):
     """Through the eq. (15) step too: true synergies derived from the reference motion itself
     (static optimisation → NMF, N = 4), so that their drive nearly produces the motion's torques;
