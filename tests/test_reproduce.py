@@ -75,7 +75,7 @@ def test_report_has_the_claim_table(out):
 def test_r2_rows_equal_a_fresh_extraction_of_the_saved_activations(out):
     z = np.load(out / "extraction.npz")
     a = synergy.extract(z["activations"], n_range=[int(n) for n in z["n_range"]], restarts=int(z["restarts"]), seed=int(z["seed"]),
-                        t=z["t_rel"])
+                        t=z["t_rel"], muscle_scale=str(z["muscle_scale"]))
     r = row(out, "r2_rises")
     got = dict((int(n), float(v)) for n, v in re.findall(r"N=(\d+): (\d\.\d+)", r["extracted"]))
     assert got == {n: round(float(v.mean()), 4) for n, v in a.r2.items()}

@@ -281,7 +281,7 @@ def run(
     a = ex.analysis
     np.savez_compressed(out / "extraction.npz", activations=ex.prepared.activations, t_rel=a.t, W=ex.W12, C_mean=a.mean_pattern(),
                         C_sd=a.C.std(axis=0), restarts=restarts, seed=seed, n_range=np.array(a.settings["n_range"]),
-                        **{f"r2_n{k}": v for k, v in a.r2.items()})
+                        muscle_scale=a.settings["muscle_scale"], **{f"r2_n{k}": v for k, v in a.r2.items()})
     trials = _aligned_trials(ex)
     np.savez_compressed(out / "trials_aligned.npz", **trials)
 
