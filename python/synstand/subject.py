@@ -20,7 +20,9 @@ Each trial (`generate`):
 - **Ground-truth activations**: the synergy drive m_syn(t) = Σ_j α_ij w_j c_j(t_ref(t) − δ_ij), clipped
   to [0, 1], with per-trial amplitude α_ij ~ 1 + N(0, `amplitude_sd`) and onset jitter
   δ_ij ~ N(0, `onset_sd_s`), from the model's synergies (`Model.synergies()`) or from a set given as
-  (W, patterns). With `torque_consistent` (default) the muscles' true activations are the eq. (15)
+  (W, patterns). For the default model the CLI, `synstand reproduce` and `synstand.nominal` pass
+  `provisional_model()`: the truth is `models/provisional_synergies.toml`, because the default
+  model's own nominal set is extracted from this subject. With `torque_consistent` (default) the muscles' true activations are the eq. (15)
   projection of the drive onto the motion's joint torques (the nearest activations, all muscles
   weighted 1, that produce the torques the motion needs less what the model's closed loop adds
   along it, `inverse.closed_loop_torque`, unless `closed_loop=False`); else the drive itself.
