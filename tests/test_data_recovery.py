@@ -16,9 +16,9 @@ def model():
 
 
 BORDERLINE_N3 = pytest.mark.xfail(strict=True, reason=(
-    "known gap (issue note): at the synthetic EMG's noise floor the paper's rule is borderline for "
-    "the constructed N = 3 set: ΔR² 3→4 = 0.0100 on the calibrated default (0.0098 before it), "
-    "against the rule's 0.01, so N = 4 is chosen"))
+    "known gap (issue note): at the synthetic EMG's noise floor the paper's rule misses the constructed N = 3 set: "
+    "with the default per-muscle peak scaling before NMF, R²(3) = 0.935 < 0.95 (the weakly activated muscles' EMG "
+    "noise counts on their own scale), so N = 4; unscaled (muscle_scale='none') ΔR² 3→4 = 0.0100, against the rule's 0.01"))
 
 
 @pytest.mark.parametrize("n_true", [pytest.param(3, marks=BORDERLINE_N3), 4, 5])
@@ -60,9 +60,9 @@ def test_generated_trials_carry_the_model_motion_and_forces(tmp_path, model):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "known gap (issue note): with the own-posture impedance in the loop, the torque-consistent "
-    "projection of the N = 4 truth is not of rank 4 (R² by N 0.632/0.895/0.947/0.965/…; the rule "
-    "picks 5)"))
+    "known gap (issue note): the open-loop torque-consistent projection of this N = 4 truth (NMF of the min Σm² "
+    "activations) is not of rank 4: R² by N 0.648/0.825/0.915/0.954/0.968 with the default peak scaling "
+    "(ΔR² 4→5 = 0.014), 0.632/0.895/0.947/0.965/0.979 unscaled; the rule picks 5 either way"))
 def test_full_chain_through_eq15_recovers_torque_consistent_synergies(tmp_path, model):
     """Through the eq. (15) step too: true synergies derived from the reference motion itself
     (static optimisation → NMF, N = 4), so that their drive nearly produces the motion's torques;
@@ -88,3 +88,54 @@ def test_shape_report_covers_model_md_ranges(model):
     assert all(np.isfinite(v) for v in rep.values())
     # the final posture's CoM is the model's CoM of the last reference sample
     assert rep["final_com_x_m"] == pytest.approx(float(model.com(model.reference()["q"][-1])[0]))
+
+
+@pytest.fixture(scope="module")
+def default_subject_extraction(tmp_path_factory):
+    """The done-when of issue 3: `synstand subject generate --trials 17 --seed 0` (ground truth: the
+    provisional set) + `synstand extract` (defaults). ≈ 15 s."""
+    d = tmp_path_factory.mktemp("default_subject")
+    truth = subject.provisional_model()
+    s = subject.generate(d, n_trials=17, seed=0, model=truth)
+    ex = synergy.from_trials(s["trials"], model=synstand.Model.default(), restarts=10, seed=0)
+    return truth, ex
+
+
+def test_default_subject_extraction_chooses_four_synergies_in_the_paper_roles(default_subject_extraction):
+    from synstand import nominal
+
+    truth, ex = default_subject_extraction
+    a = ex.analysis
+    assert a.n == 4, {k: round(float(v.mean()), 4) for k, v in a.r2.items()}
+    assert a.choice.step_delta[3] >= synergy.DELTA_R2 and a.choice.mean_r2[4] >= synergy.R2_THRESHOLD
+    w_true, _ = subject.model_synergies(truth)
+    idx, cos = synergy.match(w_true, ex.W12)
+    assert idx == [0, 1, 2, 3] and cos.min() >= 0.9, (idx, cos)  # activation order (peak of C) = the truth's order
+    # the paper's role numbering is the activation order here
+    w0, _ = nominal.template_synergies(ex.t_seat_off_model_s)
+    assert nominal.match_roles(ex.W12, w0).tolist() == [0, 1, 2, 3]
+    names = list(synstand._core.MUSCLE_NAMES)
+    for j, role in enumerate(("RA", "TA", "VAS", "SOL")):
+        w = ex.W12[:, j]
+        assert w[names.index(role)] >= 0.5 * w.max(), (j + 1, role, dict(zip(names, w.round(2))))
+
+
+def test_default_model_nominal_set_is_the_extraction_of_the_default_subject(default_subject_extraction):
+    """models/nominal_synergies.toml is what `make nominal` extracts from the reference subject."""
+    _, ex = default_subject_extraction
+    syn = synstand.Model.default().synergies()
+    w = np.stack([np.asarray(s["weights"], float) for s in syn], axis=1)
+    assert w.shape == (12, 4)
+    np.testing.assert_allclose(w, ex.W12, atol=1e-9)
+    for s, tr in zip(syn, ex.patterns_sim()):
+        np.testing.assert_allclose(s["trapezoid"], [tr[k] for k in ("onset_s", "rise_end_s", "plateau_end_s", "offset_s", "amplitude")], atol=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "known gap: the ground truth (provisional set) has ES 0.11 of VAS in S3 (its torque-aware refit moved the lumbar "
+    "extension to S2's ES 0.33/LD 0.92 and put RA 0.66 into S3), so the extraction recovers VAS + GMA + RA, not VAS + ES"))
+def test_default_subject_s3_is_vas_and_es(default_subject_extraction):
+    _, ex = default_subject_extraction
+    names = list(synstand._core.MUSCLE_NAMES)
+    w = ex.W12[:, 2]
+    assert w[names.index("ES")] >= 0.5 * w.max()

@@ -262,7 +262,9 @@ def run(
     if trials_dir is None:
         tdir = out / "trials"
         step("generating the reference subject's trials", 0, n_trials)
-        gen = subject.generate(tdir, n_trials=n_trials, seed=seed, model=base, progress=lambda d, t: step("generating the reference subject's trials", d, t))
+        # The default model's nominal set is extracted from this subject: its ground truth is the provisional set.
+        truth = subject.provisional_model(base) if model_path is None else base
+        gen = subject.generate(tdir, n_trials=n_trials, seed=seed, model=truth, progress=lambda d, t: step("generating the reference subject's trials", d, t))
         paths = [Path(p) for p in gen["trials"]]
         source = f"reference subject generated here ({n_trials} trials, seed {seed}) in {tdir}"
     else:
@@ -279,7 +281,7 @@ def run(
     a = ex.analysis
     np.savez_compressed(out / "extraction.npz", activations=ex.prepared.activations, t_rel=a.t, W=ex.W12, C_mean=a.mean_pattern(),
                         C_sd=a.C.std(axis=0), restarts=restarts, seed=seed, n_range=np.array(a.settings["n_range"]),
-                        **{f"r2_n{k}": v for k, v in a.r2.items()})
+                        muscle_scale=a.settings["muscle_scale"], **{f"r2_n{k}": v for k, v in a.r2.items()})
     trials = _aligned_trials(ex)
     np.savez_compressed(out / "trials_aligned.npz", **trials)
 

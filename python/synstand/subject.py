@@ -20,7 +20,9 @@ Each trial (`generate`):
 - **Ground-truth activations**: the synergy drive m_syn(t) = Σ_j α_ij w_j c_j(t_ref(t) − δ_ij), clipped
   to [0, 1], with per-trial amplitude α_ij ~ 1 + N(0, `amplitude_sd`) and onset jitter
   δ_ij ~ N(0, `onset_sd_s`), from the model's synergies (`Model.synergies()`) or from a set given as
-  (W, patterns). With `torque_consistent` (default) the muscles' true activations are the eq. (15)
+  (W, patterns). For the default model the CLI, `synstand reproduce` and `synstand.nominal` pass
+  `provisional_model()`: the truth is `models/provisional_synergies.toml`, because the default
+  model's own nominal set is extracted from this subject. With `torque_consistent` (default) the muscles' true activations are the eq. (15)
   projection of the drive onto the motion's joint torques (the nearest activations, all muscles
   weighted 1, that produce the torques the motion needs less what the model's closed loop adds
   along it, `inverse.closed_loop_torque`, unless `closed_loop=False`); else the drive itself.
@@ -48,13 +50,25 @@ from scipy.interpolate import CubicSpline
 
 from synstand import io as sio
 from synstand._core import MUSCLE_NAMES
-from synstand.model import Model
+from synstand.model import MODELS_DIR, Model
 
 MARKER_RATE_HZ = 200.0
 ANALOG_RATE_HZ = 1000.0
 LAB_ORIGIN = (0.5, 0.2)  # ankle at X = 0.5 m forward, Y = 0.2 m lateral
 SYNTHETIC_NOTE = ("synthetic reference subject: trials built from known synergies; recovering them shows the pipeline "
                   "recovers what was put in, not the paper's physiology")
+
+
+#: The reference subject's ground truth for the default model: the provisional synergy set that
+#: `python -m synstand.nominal` derives from the reference motion (static optimisation → NMF →
+#: trapezoids → torque-aware refit). The default model's own nominal set is *extracted* from
+#: trials generated with this set, so the truth never depends on the file it regenerates.
+PROVISIONAL_SYNERGIES = MODELS_DIR / "provisional_synergies.toml"
+
+
+def provisional_model(model: Model | None = None) -> Model:
+    """`model` (default: the default model) driven by the provisional set (the subject's ground truth)."""
+    return (Model.default() if model is None else model).with_synergies(PROVISIONAL_SYNERGIES)
 
 
 @dataclass(frozen=True)
