@@ -1,8 +1,9 @@
 """Derive the default model's reference motion and nominal synergy set, reproducibly.
 
 `python -m synstand.nominal --out models` (or `make nominal`) regenerates
-`models/reference_motion.csv` and `models/nominal_synergies.toml` and updates their hashes in
-`models/default.toml`. The chain (issue 2, item 6; PAPER.md §5):
+`models/nominal_synergies.toml` (steps 7–9) from the shipped reference motion and provisional
+set, and updates the hashes in `models/default.toml`; with `--rederive` it first re-derives those
+fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item 6; PAPER.md §5):
 
 1. reference motion: optimised smooth sit-to-stand (`reference_design`);
 2. inverse dynamics along it: the joint torques needed, with joint resistance and chair;
@@ -28,8 +29,12 @@ is the **EMG-tracking** one, obtained the way a lab's would be:
    template roles below) and written, with the extraction's provenance, as
    `models/nominal_synergies.toml`. No refit: the extracted set is used as extracted.
 
-The provisional set depends only on the reference motion and the closed loop, and the
-extraction only on it and the seed, so regenerating gives the same bytes.
+Regenerating gives the same bytes on the same engine build. Across builds the two halves differ:
+the extraction (7–9) moves by < 1e-6 when the engine's last bits change (measured when the core's
+exp/sin/cos and linear solve were replaced, engine 0.2.0), but steps 1–6 do not — their NMF and
+refit land on another local optimum (the provisional S1 went from TA 0.99 to 0.73), and the set
+extracted from that one failed Fig. 8. So steps 1–6 are fixed, versioned inputs and only run on
+request (`--rederive`; check Fig. 8 afterwards).
 """
 
 from __future__ import annotations
@@ -315,39 +320,47 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--trials", type=int, default=17, help="reference subject trials for the extraction")
     ap.add_argument("--restarts", type=int, default=10, help="NMF restarts of the extraction")
+    ap.add_argument("--rederive", action="store_true",
+                    help="also re-derive the fixed inputs (reference motion, provisional set, variant sets: steps 1–6); "
+                         "sensitive to last-bit changes of the engine, check Fig. 8 afterwards")
     args = ap.parse_args(argv)
     out = Path(args.out)
     model = Model.from_toml(out / "default.toml")
-    fit = derive(model, args.synergies, args.seed)
-    write_reference_csv(out / "reference_motion.csv", fit.t, fit.q, fit.qd)
-    prov = {
-        "generator": "synstand.nominal (provisional set: static optimisation → NMF → trapezoids → torque-aware refit)",
-        "role": "ground truth of the reference subject; NOT the default model's nominal set (that is extracted from the subject)",
-        "source": "reference subject motion (synthetic; not the paper's recordings)",
-        "n_synergies": args.synergies,
-        "seed": args.seed,
-        "impedance_form": dict(model.choices())["impedance.form"],
-    }
-    write_synergy_toml(out / "provisional_synergies.toml", fit.W, fit.trapezoids, prov)
-    update_hashes(out / "default.toml", ("reference_motion.csv",))
-    print(f"wrote {out / 'reference_motion.csv'} and {out / 'provisional_synergies.toml'}")
+    if args.rederive:
+        fit = derive(model, args.synergies, args.seed)
+        write_reference_csv(out / "reference_motion.csv", fit.t, fit.q, fit.qd)
+        prov = {
+            "generator": "synstand.nominal (provisional set: static optimisation → NMF → trapezoids → torque-aware refit)",
+            "role": "ground truth of the reference subject; NOT the default model's nominal set (that is extracted from the subject)",
+            "source": "reference subject motion (synthetic; not the paper's recordings)",
+            "n_synergies": args.synergies,
+            "seed": args.seed,
+            "impedance_form": dict(model.choices())["impedance.form"],
+        }
+        write_synergy_toml(out / "provisional_synergies.toml", fit.W, fit.trapezoids, prov)
+        update_hashes(out / "default.toml", ("reference_motion.csv",))
+        print(f"wrote {out / 'reference_motion.csv'} and {out / 'provisional_synergies.toml'}")
     provisional = Model.from_toml(out / "default.toml").with_synergies(out / "provisional_synergies.toml")
     ex = extract_nominal(provisional, out / "nominal_synergies.toml", args.seed, args.trials, args.restarts)
     update_hashes(out / "default.toml")
     r2 = {k: round(float(v.mean()), 4) for k, v in ex.analysis.r2.items()}
     print(f"wrote {out / 'nominal_synergies.toml'} (extracted from the reference subject: N = {ex.analysis.n}, mean R² by N {r2})")
-    # Variants with another impedance get their own synergies, fitted with that impedance in
-    # the loop, on the same reference motion (provisional-type derivation, steps 1–6).
+    if args.rederive:
+        rederive_variants(out, fit, prov, args.synergies, args.seed)
+
+
+def rederive_variants(out: Path, fit: Fit, prov: dict, n_synergies: int, seed: int) -> None:
+    """Variants with another impedance get their own synergies, fitted with that impedance in
+    the loop, on the same reference motion (provisional-type derivation, steps 1–6)."""
     for variant_file, synergy_file in VARIANT_SYNERGIES.items():
         update_hashes(out / variant_file, (synergy_file,))  # the variant loads with its old set
         variant = Model.from_toml(out / variant_file)
-        vfit = derive(variant, args.synergies, args.seed, reference=(fit.t, fit.q, fit.qd, fit.qdd))
+        vfit = derive(variant, n_synergies, seed, reference=(fit.t, fit.q, fit.qd, fit.qdd))
         prov["impedance_form"] = dict(variant.choices())["impedance.form"]
         prov["role"] = "the variant's nominal set (derived in closed loop with its impedance; steps 1–6)"
         write_synergy_toml(out / synergy_file, vfit.W, vfit.trapezoids, prov)
         update_hashes(out / variant_file, (synergy_file,))
         print(f"wrote {out / synergy_file}")
-
 
 if __name__ == "__main__":
     main()
