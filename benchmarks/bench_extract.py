@@ -31,7 +31,8 @@ def main() -> None:
     args = ap.parse_args()
     model = synstand.Model.default()
     with tempfile.TemporaryDirectory() as d:
-        subject.generate(d, n_trials=args.trials, seed=args.seed, model=model)
+        # The reference subject as `synstand subject generate` makes it (ground truth: the provisional set).
+        subject.generate(d, n_trials=args.trials, seed=args.seed, model=subject.provisional_model())
         files = sorted(glob.glob(str(Path(d) / "trial_*.c3d")))
         mapping = sio.load_mapping(Path(d) / "mapping.toml")
         best = None
@@ -44,7 +45,8 @@ def main() -> None:
             prep = inverse.prepare(trials, model, window_s=tuple(args.window))
             st["kinematics + EMG + inverse dynamics + eq. (15)"] = time.perf_counter() - t1
             t2 = time.perf_counter()
-            ana = synergy.extract(prep.activations, n_range=range(1, 9), restarts=args.restarts, seed=args.seed, t=prep.t_rel)
+            ana = synergy.extract(prep.activations, n_range=range(1, 9), restarts=args.restarts, seed=args.seed, t=prep.t_rel,
+                                  muscle_scale="peak")  # as `synstand extract` does
             st["NMF N = 1…8 + trapezoids"] = time.perf_counter() - t2
             st["total"] = time.perf_counter() - t0
             if best is None or st["total"] < best["total"]:
