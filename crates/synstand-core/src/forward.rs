@@ -99,7 +99,8 @@ unsafe fn derivative_avx2(e: &Engine, delay: &DelayLine, t: f64, x: &State, out:
     derivative_body(e, delay, t, x, out, time)
 }
 
-/// The baseline (no AVX2) build of `derivative`.
+/// The baseline (no AVX2) build of `derivative` (only its four-lane sin/cos still takes AVX2
+/// where present: `fasttrig::sin_cos4`, tested bitwise against the scalar form on its own).
 pub fn derivative_portable(e: &Engine, delay: &DelayLine, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
     derivative_body(e, delay, t, x, out, TimeInputs::Compute)
 }
