@@ -627,13 +627,21 @@ def _runs_markdown(summary: Mapping[str, Any], key: str) -> str:
 def _synergies_markdown(summary: Mapping[str, Any]) -> str:
     e = summary["extraction"]
     off = e["t_seat_off_model_s"]
-    head = "| synergy | dominant muscles (weight ≥ 0.5 of max) | onset | rise end | plateau end | offset (s, from seat-off) | amplitude | fit R² |\n|---|---|---|---|---|---|---|---|\n"
+    head = ("| synergy | dominant muscles (weight ≥ 0.5 of max) | onset | rise end | plateau end | offset (s, from seat-off) | amplitude | fit R² "
+            "| floor b | main-burst onset | secondary burst peak |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
     rows = []
     for j, tr in enumerate(e["trapezoids_rel_seat_off"]):
         dom = ", ".join(f"{m} {w:.2f}" for m, w in summary["sets"]["extracted"]["dominant"][f"S{j + 1}"])
+        mb = tr.get("main_burst_onset_s")
+        sp = tr.get("secondary_peak_s")
         rows.append(f"| S{j + 1} | {dom} | {tr['onset_s']:+.3f} | {tr['rise_end_s']:+.3f} | {tr['plateau_end_s']:+.3f} | "
-                    f"{tr['offset_s']:+.3f} | {tr['amplitude']:.3f} | {tr['r2']:.3f} |\n")
-    return head + "".join(rows) + f"\nTimes relative to seat-off; in simulation time add {off:.3f} s (the reference motion's seat-off).\n"
+                    f"{tr['offset_s']:+.3f} | {tr['amplitude']:.3f} | {tr['r2']:.3f} | {_f(tr.get('floor'), '.3f')} | "
+                    f"{'—' if mb is None else f'{mb:+.3f}'} | {'—' if sp is None else f'{sp:+.3f}'} |\n")
+    return head + "".join(rows) + (
+        f"\nTimes relative to seat-off; in simulation time add {off:.3f} s (the reference motion's seat-off). The drive is the trapezoid "
+        "fitted to the whole mean pattern; floor b (fit c ≈ b + trapezoid) and the main-burst onset (secondary bursts beyond a valley "
+        "below 30 % of the peak clipped) are diagnostics, not in the drive. A secondary burst before the main one means the synergy is "
+        "also active earlier: the trapezoid onset then lies before it, and it is the onset the order claim uses.\n")
 
 
 def _r2_markdown(summary: Mapping[str, Any]) -> str:
