@@ -131,6 +131,23 @@ def test_default_model_nominal_set_is_the_extraction_of_the_default_subject(defa
         np.testing.assert_allclose(s["trapezoid"], [tr[k] for k in ("onset_s", "rise_end_s", "plateau_end_s", "offset_s", "amplitude")], atol=1e-9)
 
 
+def test_default_subject_s4_early_onset_is_a_secondary_burst_not_the_floor(default_subject_extraction):
+    """Issue 3 (order 1→4): the fitted S4 trapezoid starts before S1 because S4's mean pattern has a
+    secondary burst during S1 (SOL/GAS activity the truth carries in S1, SOL 0.16, and the extraction
+    in S4), not because of the EMG baseline floor: the floor is small, and the main burst starts
+    near the truth's S4 onset (≈ 0.96 s)."""
+    truth, ex = default_subject_extraction
+    a, off = ex.analysis, ex.t_seat_off_model_s
+    sol = list(synstand._core.MUSCLE_NAMES).index("SOL")
+    j4 = int(np.argmax(ex.W12[sol]))
+    tr = a.trapezoids[j4]
+    t_true = truth.synergies()[3]["trapezoid"][0]  # the truth's S4 (SOL) onset, simulation time
+    assert tr["secondary_bursts"] >= 1 and tr["secondary_peak_s"] < 0  # a burst before seat-off
+    assert abs(tr["main_burst_onset_s"] + off - t_true) < 0.1
+    assert tr["onset_s"] < min(a.trapezoids[j]["onset_s"] for j in range(a.n) if j != j4)
+    assert all(0 <= x["floor"] < 0.1 for x in a.trapezoids)
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "known gap: the ground truth (provisional set) has ES 0.11 of VAS in S3 (its torque-aware refit moved the lumbar "
     "extension to S2's ES 0.33/LD 0.92 and put RA 0.66 into S3), so the extraction recovers VAS + GMA + RA, not VAS + ES"))

@@ -93,6 +93,28 @@ def test_fit_trapezoid_recovers_its_parameters():
     assert fit2["onset_s"] <= fit2["rise_end_s"] <= fit2["plateau_end_s"] <= fit2["offset_s"]
 
 
+def test_fit_trapezoid_floor_and_main_burst():
+    t = np.linspace(-1, 1, 2001)
+    c = synergy.trapezoid(t, -0.1, 0.1, 0.4, 0.7, 0.3)
+    floored = c + 0.05
+    plain, fl = synergy.fit_trapezoid(t, floored), synergy.fit_trapezoid(t, floored, baseline=True)
+    assert plain["onset_s"] < -0.13  # without a floor term the ramp starts earlier to cover some of the floor
+    assert fl["baseline"] == pytest.approx(0.05, abs=2e-3) and fl["onset_s"] == pytest.approx(-0.1, abs=5e-3)
+    assert fl["amplitude"] == pytest.approx(0.3, abs=3e-3) and fl["r2"] > 0.999
+    # A secondary burst before the main one: clipped, the fit is the main burst's.
+    two = c + synergy.trapezoid(t, -0.8, -0.7, -0.6, -0.5, 0.2)
+    clipped, bursts = synergy.main_burst(two)
+    assert len(bursts) == 1 and bursts[0]["side"] == -1 and t[bursts[0]["peak"]] == pytest.approx(-0.65, abs=0.06)
+    assert clipped.max() == two.max() and clipped[t < -0.3].max() < 1e-12
+    mb = synergy.fit_trapezoid(t, two, secondary="clip")
+    assert mb["onset_s"] == pytest.approx(-0.1, abs=5e-3) and mb["secondary_bursts"] == 1
+    assert mb["secondary_peak_s"] == pytest.approx(-0.65, abs=0.06)
+    assert synergy.fit_trapezoid(t, two)["onset_s"] < -0.3  # the whole-pattern fit is drawn to the earlier burst
+    assert synergy.fit_trapezoid(t, c, secondary="clip")["secondary_bursts"] == 0
+    with pytest.raises(ValueError, match="secondary"):
+        synergy.fit_trapezoid(t, c, secondary="drop")
+
+
 def test_extract_api_shapes_and_choice():
     w, _, m, t = _low_rank(n=3, trials=6, noise=0.01)
     a = synergy.extract(m, n_range=range(1, 7), restarts=3, seed=0, t=t)
