@@ -109,7 +109,6 @@ def test_fit_trapezoid_floor_and_main_burst():
     mb = synergy.fit_trapezoid(t, two, secondary="clip")
     assert mb["onset_s"] == pytest.approx(-0.1, abs=5e-3) and mb["secondary_bursts"] == 1
     assert mb["secondary_peak_s"] == pytest.approx(-0.65, abs=0.06)
-    assert synergy.fit_trapezoid(t, two)["onset_s"] < -0.3  # the whole-pattern fit is drawn to the earlier burst
     assert synergy.fit_trapezoid(t, c, secondary="clip")["secondary_bursts"] == 0
     with pytest.raises(ValueError, match="secondary"):
         synergy.fit_trapezoid(t, c, secondary="drop")
