@@ -149,8 +149,21 @@ def test_default_subject_s4_early_onset_is_a_secondary_burst_not_the_floor(defau
 
 
 @pytest.mark.xfail(strict=True, reason=(
+    "known gap (issue 3b): S4's mean pattern has a secondary burst at −0.41 s (SOL/GAS during S1; the truth carries it in "
+    "S1, SOL 0.16, the extraction puts all SOL in S4), so its trapezoid starts at −1.27 s (from seat-off) and the order by "
+    "onsets is 4→1→2→3; the main burst alone starts at −0.17 s (truth −0.14), but that trapezoid drops the pre-seat-off "
+    "plantarflexor drive and every Fig. 8 run falls forward"))
+def test_default_subject_onsets_in_order_1_to_4(default_subject_extraction):
+    _, ex = default_subject_extraction
+    on = [tr["onset_s"] for tr in ex.analysis.trapezoids]
+    assert on == sorted(on)
+
+
+@pytest.mark.xfail(strict=True, reason=(
     "known gap: the ground truth (provisional set) has ES 0.11 of VAS in S3 (its torque-aware refit moved the lumbar "
-    "extension to S2's ES 0.33/LD 0.92 and put RA 0.66 into S3), so the extraction recovers VAS + GMA + RA, not VAS + ES"))
+    "extension to S2's ES 0.33/LD 0.92 and put RA 0.66 into S3), so the extraction recovers VAS + GMA + RA, not VAS + ES; "
+    "stronger role priors do not fix the truth (issue 3b, on the shipped reference motion: derive(prior_weight=1 or 3) → truth S3 "
+    "ES 0.20 of VAS, template refit with prior 1 or 5 → ES 0.21; the torque fit keeps lumbar extension out of S3)"))
 def test_default_subject_s3_is_vas_and_es(default_subject_extraction):
     _, ex = default_subject_extraction
     names = list(synstand._core.MUSCLE_NAMES)
