@@ -10,7 +10,7 @@ use synstand_core::passive::joint_resistance;
 use synstand_core::postural::{postural_torque, DelayLine};
 use synstand_core::reference;
 use synstand_core::sim::{initial_state, simulate};
-use synstand_core::skeletal::Vec4;
+use synstand_core::skeletal::{solve_spd4, Vec4};
 use synstand_core::synergy::activations;
 use synstand_core::{Engine, Model};
 
@@ -45,8 +45,8 @@ fn benches(c: &mut Criterion) {
     g.bench_function("skeletal_kinematics_mass_bias_solve", |b| {
         b.iter(|| {
             let k = e.chain.kinematics(black_box(&q), black_box(&qd));
-            let m = e.chain.mass_matrix(&k);
-            m.cholesky().map(|c| c.solve(&(-e.chain.bias_forces(&k))))
+            let (m, bias) = e.chain.mass_and_bias(&k);
+            solve_spd4(&m, &(-bias))
         })
     });
     g.bench_function("reference_sample", |b| b.iter(|| reference::sample(&e.model.reference, black_box(t))));

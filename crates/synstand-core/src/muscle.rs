@@ -64,6 +64,15 @@ pub struct MuscleSet {
     vel_coef: [[f64; N_MUSCLES]; 4],
 }
 
+/// l̃_i and ṽ_i of muscle i from θ − θ_ref and θ̇ (the one definition: kernel and `length_velocity`).
+#[inline(always)]
+fn length_velocity_of(ms: &MuscleSet, i: usize, dq: &[f64; 4], qd: &[f64; 4]) -> (f64, f64) {
+    let (lc, vc) = (&ms.len_coef, &ms.vel_coef);
+    let l = 1.0 - (lc[0][i] * dq[0] + lc[1][i] * dq[1] + lc[2][i] * dq[2] + lc[3][i] * dq[3]);
+    let v = vc[0][i] * qd[0] + vc[1][i] * qd[1] + vc[2][i] * qd[2] + vc[3][i] * qd[3];
+    (l, v)
+}
+
 /// The muscle law over all muscles as plain arrays: a_i = F_max f_l f_v, p_i = F_max F_PE.
 /// Branch-free per muscle, so this loop vectorises (with AVX2 inside the dispatched
 /// derivative of `forward`, which inlines it).
@@ -72,9 +81,7 @@ fn affine_kernel(ms: &MuscleSet, dq: &[f64; 4], qd: &[f64; 4]) -> ([f64; N_MUSCL
     let (mut a, mut p) = ([0.0; N_MUSCLES], [0.0; N_MUSCLES]);
     let (w, law) = (ms.law.length_width, ms.law.passive_law);
     for i in 0..N_MUSCLES {
-        let (lc, vc) = (&ms.len_coef, &ms.vel_coef);
-        let l = 1.0 - (lc[0][i] * dq[0] + lc[1][i] * dq[1] + lc[2][i] * dq[2] + lc[3][i] * dq[3]);
-        let v = vc[0][i] * qd[0] + vc[1][i] * qd[1] + vc[2][i] * qd[2] + vc[3][i] * qd[3];
+        let (l, v) = length_velocity_of(ms, i, dq, qd);
         let f_max = ms.f_max_n[i];
         a[i] = f_max * force_length(l, w) * force_velocity(v);
         p[i] = f_max * passive_elastic(l, law);
@@ -111,22 +118,26 @@ impl MuscleSet {
         }
     }
 
+    /// (θ − θ_ref, θ̇) as the kernels' plain arrays.
+    #[inline(always)]
+    fn kernel_inputs(&self, q: &Vec4, qd: &Vec4) -> ([f64; 4], [f64; 4]) {
+        let dq = q - self.q_ref_rad;
+        ([dq[0], dq[1], dq[2], dq[3]], [qd[0], qd[1], qd[2], qd[3]])
+    }
+
     /// Normalised lengths l̃ and velocities ṽ = v / (velocity_scale · l_ref), computed as in
     /// the force kernel.
     pub fn length_velocity(&self, q: &Vec4, qd: &Vec4) -> (Vec12, Vec12) {
-        let dq = q - self.q_ref_rad;
-        let (lc, vc) = (&self.len_coef, &self.vel_coef);
-        let l_norm = Vec12::from_fn(|i, _| 1.0 - (lc[0][i] * dq[0] + lc[1][i] * dq[1] + lc[2][i] * dq[2] + lc[3][i] * dq[3]));
-        let v_norm = Vec12::from_fn(|i, _| vc[0][i] * qd[0] + vc[1][i] * qd[1] + vc[2][i] * qd[2] + vc[3][i] * qd[3]);
-        (l_norm, v_norm)
+        let (dq, qd) = self.kernel_inputs(q, qd);
+        let lv: [(f64, f64); N_MUSCLES] = std::array::from_fn(|i| length_velocity_of(self, i, &dq, &qd));
+        (Vec12::from_fn(|i, _| lv[i].0), Vec12::from_fn(|i, _| lv[i].1))
     }
 
     /// The muscle forces are affine in the activation: F = a ∘ m + p, with
     /// a_i = F_max f_l f_v (eq. 5) and p_i = F_PE (eq. 8). Returns (a, p).
     #[inline(always)]
     pub fn force_affine(&self, q: &Vec4, qd: &Vec4) -> (Vec12, Vec12) {
-        let dq = q - self.q_ref_rad;
-        let (dq, qd) = ([dq[0], dq[1], dq[2], dq[3]], [qd[0], qd[1], qd[2], qd[3]]);
+        let (dq, qd) = self.kernel_inputs(q, qd);
         let (a, p) = affine_kernel(self, &dq, &qd);
         (Vec12::from(a), Vec12::from(p))
     }

@@ -278,23 +278,14 @@ pub fn rigid_forward_dynamics(chain: &Chain, q: &Vec4, qd: &Vec4, tau: &Vec4) ->
 #[inline(always)]
 pub fn solve_spd4(m: &Mat4, b: &Vec4) -> Option<Vec4> {
     let a = |r: usize, c: usize| m[(r, c)];
-    // 2×2 minors of rows 0–1 (s) and rows 2–3 (c), columns (i, j).
-    let s0 = a(0, 0) * a(1, 1) - a(1, 0) * a(0, 1);
-    let s1 = a(0, 0) * a(1, 2) - a(1, 0) * a(0, 2);
-    let s2 = a(0, 0) * a(1, 3) - a(1, 0) * a(0, 3);
-    let s3 = a(0, 1) * a(1, 2) - a(1, 1) * a(0, 2);
-    let s4 = a(0, 1) * a(1, 3) - a(1, 1) * a(0, 3);
-    let s5 = a(0, 2) * a(1, 3) - a(1, 2) * a(0, 3);
-    let c5 = a(2, 2) * a(3, 3) - a(3, 2) * a(2, 3);
-    let c4 = a(2, 1) * a(3, 3) - a(3, 1) * a(2, 3);
-    let c3 = a(2, 1) * a(3, 2) - a(3, 1) * a(2, 2);
-    let c2 = a(2, 0) * a(3, 3) - a(3, 0) * a(2, 3);
-    let c1 = a(2, 0) * a(3, 2) - a(3, 0) * a(2, 2);
-    let c0 = a(2, 0) * a(3, 1) - a(3, 0) * a(2, 1);
+    // 2×2 minor of rows (r0, r1), columns (i, j).
+    let minor = |r0: usize, r1: usize, i: usize, j: usize| a(r0, i) * a(r1, j) - a(r1, i) * a(r0, j);
+    // Of rows 0–1 (s) and rows 2–3 (c).
+    let (s0, s1, s2, s3, s4, s5) = (minor(0, 1, 0, 1), minor(0, 1, 0, 2), minor(0, 1, 0, 3), minor(0, 1, 1, 2), minor(0, 1, 1, 3), minor(0, 1, 2, 3));
+    let (c0, c1, c2, c3, c4, c5) = (minor(2, 3, 0, 1), minor(2, 3, 0, 2), minor(2, 3, 0, 3), minor(2, 3, 1, 2), minor(2, 3, 1, 3), minor(2, 3, 2, 3));
     let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
     // Leading 3×3 minor, by the first row.
-    let minor3 = a(0, 0) * (a(1, 1) * a(2, 2) - a(1, 2) * a(2, 1)) - a(0, 1) * (a(1, 0) * a(2, 2) - a(1, 2) * a(2, 0))
-        + a(0, 2) * (a(1, 0) * a(2, 1) - a(1, 1) * a(2, 0));
+    let minor3 = a(0, 0) * minor(1, 2, 1, 2) - a(0, 1) * minor(1, 2, 0, 2) + a(0, 2) * minor(1, 2, 0, 1);
     if !(a(0, 0) > 0.0 && s0 > 0.0 && minor3 > 0.0 && det > 0.0 && det.is_finite()) {
         return None;
     }
