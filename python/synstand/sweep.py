@@ -904,26 +904,28 @@ def info(dir: str | Path) -> dict[str, Any]:
     return m | {"chunks_done": len(done), "complete": len(done) == m["n_chunks"], "missing_chunks": sorted(set(range(m["n_chunks"])) - done)}
 
 
-def load(dir: str | Path, lazy: bool = False) -> pl.DataFrame | pl.LazyFrame:
-    """The sweep's summary rows (one per finished point), ordered by point index."""
+def _scan(dir: str | Path, folder: str, pattern: str, sort: tuple[str, ...], missing: str, lazy: bool) -> pl.DataFrame | pl.LazyFrame:
+    """The parquet files `folder/pattern` of a sweep directory, sorted by `sort`; `missing` (with the
+    directory in front) is the error when there are none."""
     d = Path(dir)
     _manifest(d)
-    parts = sorted((d / "parts").glob("part-*.parquet"))
-    if not parts:
-        raise SynstandError(f"{d}: no finished chunks yet (run `synstand sweep SPEC --out {d}`)")
-    lf = pl.scan_parquet(parts).sort("point_index")
+    files = sorted((d / folder).glob(pattern))
+    if not files:
+        raise SynstandError(f"{d}: {missing}")
+    lf = pl.scan_parquet(files).sort(*sort)
     return lf if lazy else lf.collect()
+
+
+def load(dir: str | Path, lazy: bool = False) -> pl.DataFrame | pl.LazyFrame:
+    """The sweep's summary rows (one per finished point), ordered by point index."""
+    return _scan(dir, "parts", "part-*.parquet", ("point_index",),
+                 f"no finished chunks yet (run `synstand sweep SPEC --out {Path(dir)}`)", lazy)
 
 
 def load_trajectories(dir: str | Path, lazy: bool = False) -> pl.DataFrame | pl.LazyFrame:
     """Downsampled trajectories of the selected points: point_index, t_s, q_*_rad, com_*_m."""
-    d = Path(dir)
-    _manifest(d)
-    files = sorted((d / "trajectories").glob("traj-*.parquet"))
-    if not files:
-        raise SynstandError(f"{d}: no trajectories stored (select points in the spec's [trajectories] table)")
-    lf = pl.scan_parquet(files).sort("point_index", "t_s")
-    return lf if lazy else lf.collect()
+    return _scan(dir, "trajectories", "traj-*.parquet", ("point_index", "t_s"),
+                 "no trajectories stored (select points in the spec's [trajectories] table)", lazy)
 
 
 def base_model(dir: str | Path) -> Model:
