@@ -214,7 +214,9 @@ def _summary(ex, out: Path) -> None:
 @click.option("--open-loop", is_flag=True, help="muscles supply the whole needed torque (do not subtract the closed loop's along the motion)")
 @click.option("--muscle-scale", type=click.Choice(["peak", "none"]), default="peak", show_default=True,
               help="NMF of each muscle scaled to its session peak (then mapped back to activation units), or of the raw activations")
-def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n_forced, window, source, patterns, open_loop, muscle_scale) -> None:
+@click.option("--trapezoid-floor", "floor", type=click.Choice(["subtract", "none"]), default="subtract", show_default=True,
+              help="fit each temporal pattern as a constant floor (EMG baseline noise) + trapezoid and drive with the trapezoid, or fit the trapezoid alone")
+def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n_forced, window, source, patterns, open_loop, muscle_scale, floor) -> None:
     """Extract a synergy model from TRIALS (C3D) and write it as OUT."""
     from synstand import synergy
 
@@ -232,7 +234,7 @@ def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n
             prog.update(tasks[stage], completed=done, total=total)
 
         ex = synergy.from_trials(list(trials), mapping=mapping, model=model, window_s=win, n_range=range(1, n_max + 1), restarts=restarts,
-                                 seed=seed, n=n_forced, source=source, closed_loop=not open_loop, muscle_scale=muscle_scale,
+                                 seed=seed, n=n_forced, source=source, closed_loop=not open_loop, muscle_scale=muscle_scale, floor=floor,
                                  progress=cb)
     path = synergy.write_extraction(out, ex, kind=patterns)
     _summary(ex, path)

@@ -1,9 +1,10 @@
 """Derive the default model's reference motion and nominal synergy set, reproducibly.
 
-`python -m synstand.nominal --out models` (or `make nominal`) regenerates
-`models/nominal_synergies.toml` (steps 7–9) from the shipped reference motion and provisional
-set, and updates the hashes in `models/default.toml`; with `--rederive` it first re-derives those
-fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item 6; PAPER.md §5):
+`python -m synstand.nominal --out models` (or `make nominal`) regenerates the reference subject's
+ground truth `models/provisional_synergies.toml` (step 6b) and `models/nominal_synergies.toml`
+(steps 7–9) from the shipped reference motion and torque-aware refit, and updates the hashes in
+`models/default.toml`; with `--rederive` it first re-derives those fixed inputs too (steps 1–6,
+and the variants' sets). The chain (issue 2, item 6; PAPER.md §5):
 
 1. reference motion: optimised smooth sit-to-stand (`reference_design`);
 2. inverse dynamics along it: the joint torques needed, with joint resistance and chair;
@@ -14,9 +15,13 @@ fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item
 5. NMF (scikit-learn) with N synergies → W, C; trapezoid fits of C;
 6. a torque-aware refit: W and the trapezoid times adjusted by bounded least squares so that
    the synergies' muscle torques along the reference match the needed ones (trapezoids alone
-   miss them by up to ±25 N·m, MODEL.md) — what remains is left to feedback.
+   miss them by up to ±25 N·m, MODEL.md) — what remains is left to feedback
+   (`models/torque_refit_synergies.toml`);
+6b. the role edit (`synstand.role_edit`): the refit's lumbar extensors move from S2 to S3 and
+   the trapezoids of S2–S4 are moved, with the numbers of `role_edit.PAPER_ROLES`, so that the set
+   has the paper's roles (S3 = VAS + ES, S4 after S3) — the refit has S3 = VAS + GMA + RA.
 
-Steps 1–6 give the **provisional** set (`models/provisional_synergies.toml`, issue 2). It is the
+Steps 1–6b give the **provisional** set (`models/provisional_synergies.toml`). It is the
 reference subject's ground truth, not the model's nominal set. The nominal set (issue 3, item 7)
 is the **EMG-tracking** one, obtained the way a lab's would be:
 
@@ -32,9 +37,10 @@ is the **EMG-tracking** one, obtained the way a lab's would be:
 Regenerating gives the same bytes on the same engine build. Across builds the two halves differ:
 the extraction (7–9) moves by < 1e-6 when the engine's last bits change (measured when the core's
 exp/sin/cos and linear solve were replaced, engine 0.2.0), but steps 1–6 do not — their NMF and
-refit land on another local optimum (the provisional S1 went from TA 0.99 to 0.73), and the set
+refit land on another local optimum (the refit's S1 went from TA 0.99 to 0.73), and the set
 extracted from that one failed Fig. 8. So steps 1–6 are fixed, versioned inputs and only run on
-request (`--rederive`; check Fig. 8 afterwards).
+request (`--rederive`; check Fig. 8 afterwards, and the role edit's numbers were chosen for the
+shipped refit). Step 6b is arithmetic on the refit's file and runs every time.
 """
 
 from __future__ import annotations
@@ -49,7 +55,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from sklearn.decomposition import NMF
 
-from synstand import _core
+from synstand import _core, role_edit
 from synstand.inverse import closed_loop_torque
 from synstand.model import Model
 from synstand.reference_design import DesignTargets, ReferenceDesign
@@ -284,6 +290,21 @@ def update_hashes(model_toml: Path, names=("nominal_synergies.toml", "reference_
     model_toml.write_text(text)
 
 
+def write_ground_truth(model: Model, refit_path: Path, path: Path, e: role_edit.RoleEdit = role_edit.PAPER_ROLES) -> Path:
+    """Step 6b: `path` = the role edit of the torque-aware refit at `refit_path` (paper-numbered)."""
+    from synstand import synergy
+
+    src = synergy.read_synergy_toml(refit_path)
+    w, pats = role_edit.edit(model, src["W"], src["patterns"], e)
+    return synergy.write_synergy_toml(path, w, pats, {
+        "generator": "synstand.nominal step 6b: synstand.role_edit.edit of the torque-aware refit",
+        "role": "ground truth of the reference subject; NOT the default model's nominal set (that is extracted from the subject)",
+        "source": f"{Path(refit_path).name} (steps 1-6), sha256 {hashlib.sha256(Path(refit_path).read_bytes()).hexdigest()}",
+        "note": "a design: the refit edited into the paper's roles; synthetic, not the paper's recordings",
+        "role_edit": e.as_provenance(),
+    })
+
+
 def extract_nominal(model_provisional: Model, path: Path, seed: int = 0, n_trials: int = 17, restarts: int = 10):
     """Steps 7–9: the reference subject from the provisional set → extraction → role numbering →
     the synergy file at `path`. Returns the extraction (`synergy.TrialsExtraction`)."""
@@ -304,7 +325,7 @@ def extract_nominal(model_provisional: Model, path: Path, seed: int = 0, n_trial
             numbering = f"paper roles (cosine assignment to the template roles S1 RA, S2 TA, S3 VAS+ES, S4 SOL); activation-order index {order.tolist()}"
         synergy.write_extraction(path, ex, extra_provenance={
             "generator": "synstand.nominal: EMG-tracking nominal set = synstand extract of the reference subject",
-            "ground_truth": "provisional_synergies.toml (synstand.nominal steps 1-6)",
+            "ground_truth": "provisional_synergies.toml (synstand.nominal steps 1-6b)",
             "subject": {"n_trials": n_trials, "seed": seed, "nmf_restarts": restarts},
             "numbering": numbering,
             "refit": "none (the extracted set as extracted)",
@@ -331,15 +352,17 @@ def main(argv: list[str] | None = None) -> None:
         write_reference_csv(out / "reference_motion.csv", fit.t, fit.q, fit.qd)
         prov = {
             "generator": "synstand.nominal (provisional set: static optimisation → NMF → trapezoids → torque-aware refit)",
-            "role": "ground truth of the reference subject; NOT the default model's nominal set (that is extracted from the subject)",
+            "role": "torque-aware refit (steps 1-6); the reference subject's ground truth is its role edit (step 6b, provisional_synergies.toml)",
             "source": "reference subject motion (synthetic; not the paper's recordings)",
             "n_synergies": args.synergies,
             "seed": args.seed,
             "impedance_form": dict(model.choices())["impedance.form"],
         }
-        write_synergy_toml(out / "provisional_synergies.toml", fit.W, fit.trapezoids, prov)
+        write_synergy_toml(out / "torque_refit_synergies.toml", fit.W, fit.trapezoids, prov)
         update_hashes(out / "default.toml", ("reference_motion.csv",))
-        print(f"wrote {out / 'reference_motion.csv'} and {out / 'provisional_synergies.toml'}")
+        print(f"wrote {out / 'reference_motion.csv'} and {out / 'torque_refit_synergies.toml'}")
+    write_ground_truth(Model.from_toml(out / "default.toml"), out / "torque_refit_synergies.toml", out / "provisional_synergies.toml")
+    print(f"wrote {out / 'provisional_synergies.toml'} (step 6b: the role edit of the torque-aware refit)")
     provisional = Model.from_toml(out / "default.toml").with_synergies(out / "provisional_synergies.toml")
     ex = extract_nominal(provisional, out / "nominal_synergies.toml", args.seed, args.trials, args.restarts)
     update_hashes(out / "default.toml")

@@ -407,6 +407,7 @@ def extract(
     max_nmf_samples: int | None = 500,
     muscle_scale: str = "none",
     secondary: str = "keep",
+    floor: str = "none",
     progress: Any | None = None,
 ) -> SynergyAnalysis:
     """Synergy analysis of activations (trials, muscles, samples) or (muscles, samples).
@@ -415,9 +416,13 @@ def extract(
     2. N chosen by `choose_n` (or forced by `n`);
     3. one W shared by all trials with per-trial C (NMF of the concatenated trials);
     4. trapezoid fits of the mean temporal patterns over `t` (s; default the sample index); the
-       whole pattern by default (`secondary`, see `fit_trapezoid`). Each fit also carries two
-       diagnostics that are not part of the drive: `floor`, the constant b ≥ 0 of a fit
-       c ≈ b + trapezoid, and the main burst's fit (`main_burst_onset_s`, `secondary_bursts`, and
+       whole pattern by default (`secondary`, see `fit_trapezoid`). `floor`: "none" fits
+       c ≈ trapezoid; "subtract" fits c ≈ b + trapezoid with a constant floor b ≥ 0 and keeps the
+       trapezoid as the pattern (the floor is the EMG baseline noise that rectification leaves in
+       every envelope: the paper's trapezoids are there "to suppress EMG artefacts and noise", and
+       a fit without the floor turns a small floor under a late burst into a long early ramp).
+       Each fit also carries two diagnostics that are not part of the drive: `floor`, the b of
+       the c ≈ b + trapezoid fit, and the main burst's fit (`main_burst_onset_s`, `secondary_bursts`, and
        `secondary_peak_s` when a secondary burst precedes the main one). On the reference subject
        the floor is 0.02–0.05 (the EMG baseline noise; the true patterns have none), and S4's early
        onset is a secondary burst (SOL during S1), not the floor.
@@ -437,6 +442,8 @@ def extract(
     a = _as_3d(activations)
     if muscle_scale not in ("none", "peak"):
         raise ValueError(f"muscle_scale = {muscle_scale!r}: allowed 'none' or 'peak'")
+    if floor not in ("none", "subtract"):
+        raise ValueError(f"floor = {floor!r}: allowed 'none' or 'subtract'")
     peak = a.max(axis=(0, 2)) if muscle_scale == "peak" else np.ones(a.shape[1])
     peak = np.where(peak > 0, peak, 1.0)
     a = a / peak[None, :, None]
@@ -477,10 +484,12 @@ def extract(
     mean_c = c.mean(axis=0)
     traps = []
     for j in range(chosen):
-        tr = fit_trapezoid(tt, mean_c[j], secondary=secondary)
+        with_floor = fit_trapezoid(tt, mean_c[j], secondary=secondary, baseline=True)
+        b = with_floor.pop("baseline")
+        tr = with_floor if floor == "subtract" else fit_trapezoid(tt, mean_c[j], secondary=secondary)
         tr.pop("secondary_bursts", None)
         tr.pop("secondary_peak_s", None)
-        tr["floor"] = fit_trapezoid(tt, mean_c[j], secondary=secondary, baseline=True)["baseline"]
+        tr["floor"] = b
         mb = fit_trapezoid(tt, mean_c[j], secondary="clip")
         tr["main_burst_onset_s"] = mb["onset_s"]
         tr["secondary_bursts"] = mb["secondary_bursts"]
@@ -490,6 +499,7 @@ def extract(
     settings = dict(n_range=ns, restarts=int(restarts), seed=int(seed), max_iter=int(max_iter), tol=float(tol), solver=solver,
                     init="random uniform", nmf_sample_step=int(step), w_normalisation="unit max", n_rule=choice.rule,
                     n_forced=n is not None, muscle_scale=muscle_scale, trapezoid_secondary_bursts=secondary,
+                    trapezoid_floor=floor,
                     trapezoid_diagnostics="floor (c ≈ b + trapezoid) and main-burst onset: reported, not in the drive")
     return SynergyAnalysis(chosen, w, c, r2_by_n, choice, traps, tt, pooled, settings)
 
@@ -639,6 +649,8 @@ def read_synergy_toml(path: str | Path) -> dict[str, Any]:
 #: (`kinematics.WINDOW_S`); the reference subject's movement ends ≈ 1.3 s after seat-off and its
 #: plantarflexor (S4) activity continues into quiet standing, so the default is widened to +1.5 s.
 DEFAULT_WINDOW_S = (-1.0, 1.5)
+#: Trapezoid fits of recorded trials: without the EMG baseline floor (`extract`'s `floor`).
+TRIALS_FLOOR = "subtract"
 
 
 @dataclass
@@ -686,6 +698,7 @@ def from_trials(
     source: str = "activations",
     closed_loop: bool = True,
     muscle_scale: str = "peak",
+    floor: str = TRIALS_FLOOR,
     progress: Any | None = None,
 ) -> TrialsExtraction:
     """C3D trials → EMG envelopes, kinematics, inverse dynamics, eq. (15) → synergy analysis.
@@ -694,7 +707,9 @@ def from_trials(
     is one, else `io.DEFAULT_MAPPING`). `source`: analyse the eq. (15) activations (12 muscles, the
     paper's pipeline) or the normalised EMG envelopes of the recorded muscles only. `muscle_scale`
     (`extract`): "peak" (default) factorises each muscle scaled to its peak over the session, "none"
-    the activations in activation units. `progress(stage, done, total)`."""
+    the activations in activation units. `floor` (`extract`): "subtract" (default) fits each
+    temporal pattern as floor + trapezoid and drives with the trapezoid, "none" fits the
+    trapezoid alone. `progress(stage, done, total)`."""
     from synstand import inverse, io as sio
     from synstand.model import Model
 
@@ -717,7 +732,7 @@ def from_trials(
                            progress=(lambda d, t: progress("kinematics", d, t)) if progress else None)
     data = prep.activations if source == "activations" else prep.envelopes
     ana = extract(data, n_range=[k for k in n_range if k <= data.shape[1]], restarts=restarts, seed=seed, t=prep.t_rel, n=n,
-                  muscle_scale=muscle_scale, progress=(lambda d, t: progress("nmf", d, t)) if progress else None)
+                  muscle_scale=muscle_scale, floor=floor, progress=(lambda d, t: progress("nmf", d, t)) if progress else None)
     if source == "activations":
         w12 = ana.W
     else:
