@@ -131,41 +131,33 @@ def test_default_model_nominal_set_is_the_extraction_of_the_default_subject(defa
         np.testing.assert_allclose(s["trapezoid"], [tr[k] for k in ("onset_s", "rise_end_s", "plateau_end_s", "offset_s", "amplitude")], atol=1e-9)
 
 
-def test_default_subject_s4_early_onset_is_a_secondary_burst_not_the_floor(default_subject_extraction):
-    """Issue 3 (order 1→4): the fitted S4 trapezoid starts before S1 because S4's mean pattern has a
-    secondary burst during S1 (SOL/GAS activity the truth carries in S1, SOL 0.16, and the extraction
-    in S4), not because of the EMG baseline floor: the floor is small, and the main burst starts
-    near the truth's S4 onset (≈ 0.96 s)."""
-    truth, ex = default_subject_extraction
-    a, off = ex.analysis, ex.t_seat_off_model_s
-    sol = list(synstand._core.MUSCLE_NAMES).index("SOL")
-    j4 = int(np.argmax(ex.W12[sol]))
-    tr = a.trapezoids[j4]
-    t_true = truth.synergies()[3]["trapezoid"][0]  # the truth's S4 (SOL) onset, simulation time
-    assert tr["secondary_bursts"] >= 1 and tr["secondary_peak_s"] < 0  # a burst before seat-off
-    assert abs(tr["main_burst_onset_s"] + off - t_true) < 0.1
-    assert tr["onset_s"] < min(a.trapezoids[j]["onset_s"] for j in range(a.n) if j != j4)
-    assert all(0 <= x["floor"] < 0.1 for x in a.trapezoids)
+def test_default_subject_trapezoids_are_fitted_above_the_emg_floor(default_subject_extraction):
+    """The drive's trapezoids are fitted as floor + trapezoid and the floor (EMG baseline noise left by
+    rectification; the truth has none) stays out of the drive. It is small, but under S4's small
+    pattern a trapezoid fitted without it becomes a long ramp that starts ≥ 0.2 s earlier, before S3:
+    the order 1 → 4 depends on the floor being fitted (issue-3 note)."""
+    _, ex = default_subject_extraction
+    a = ex.analysis
+    assert a.settings["trapezoid_floor"] == "subtract"
+    assert all(0 <= tr["floor"] < 0.1 for tr in a.trapezoids)
+    mc = a.mean_pattern()
+    no_floor = [synergy.fit_trapezoid(a.t, mc[j]) for j in range(a.n)]
+    assert no_floor[3]["onset_s"] < a.trapezoids[3]["onset_s"] - 0.2
+    assert no_floor[3]["onset_s"] < a.trapezoids[2]["onset_s"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known gap (issue 3b): S4's mean pattern has a secondary burst at −0.41 s (SOL/GAS during S1; the truth carries it in "
-    "S1, SOL 0.16, the extraction puts all SOL in S4), so its trapezoid starts at −1.27 s (from seat-off) and the order by "
-    "onsets is 4→1→2→3; the main burst alone starts at −0.17 s (truth −0.14), but that trapezoid drops the pre-seat-off "
-    "plantarflexor drive and every Fig. 8 run falls forward"))
 def test_default_subject_onsets_in_order_1_to_4(default_subject_extraction):
     _, ex = default_subject_extraction
     on = [tr["onset_s"] for tr in ex.analysis.trapezoids]
     assert on == sorted(on)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known gap: the ground truth (provisional set) has ES 0.11 of VAS in S3 (its torque-aware refit moved the lumbar "
-    "extension to S2's ES 0.33/LD 0.92 and put RA 0.66 into S3), so the extraction recovers VAS + GMA + RA, not VAS + ES; "
-    "stronger role priors do not fix the truth (issue 3b, on the shipped reference motion: derive(prior_weight=1 or 3) → truth S3 "
-    "ES 0.20 of VAS, template refit with prior 1 or 5 → ES 0.21; the torque fit keeps lumbar extension out of S3)"))
 def test_default_subject_s3_is_vas_and_es(default_subject_extraction):
+    """S3 = VAS + ES (the paper's roles): both ≥ half of S3's largest weight, and S3 carries the
+    largest share of ES's drive (weight × amplitude) of the four synergies."""
     _, ex = default_subject_extraction
     names = list(synstand._core.MUSCLE_NAMES)
     w = ex.W12[:, 2]
-    assert w[names.index("ES")] >= 0.5 * w.max()
+    assert w[names.index("ES")] >= 0.5 * w.max() and w[names.index("VAS")] >= 0.5 * w.max()
+    amp = np.array([tr["amplitude"] for tr in ex.analysis.trapezoids])
+    assert int(np.argmax(ex.W12[names.index("ES")] * amp)) == 2
