@@ -125,6 +125,26 @@ def test_extract_api_shapes_and_choice():
     assert a2.C.shape[0] == 1
 
 
+def test_extract_floor_subtract_fits_the_trapezoid_above_the_floor():
+    """`floor="subtract"`: each pattern is fitted as b + trapezoid and only the trapezoid is kept;
+    on a rank-2 set with a constant floor under one synergy it finds that synergy's true onset,
+    while the plain fit starts earlier to cover part of the floor."""
+    t = np.linspace(-1, 1, 401)
+    c = np.stack([synergy.trapezoid(t, -0.6, -0.4, -0.3, -0.1, 1.0), synergy.trapezoid(t, 0.2, 0.4, 0.6, 0.9, 0.3) + 0.05])
+    w = np.zeros((6, 2))
+    w[:3, 0], w[3:, 1] = [1.0, 0.6, 0.3], [1.0, 0.8, 0.5]
+    m = (w @ c)[None]
+    sub = synergy.extract(m, n_range=[2], n=2, restarts=3, seed=0, t=t, floor="subtract")
+    plain = synergy.extract(m, n_range=[2], n=2, restarts=3, seed=0, t=t)
+    assert sub.settings["trapezoid_floor"] == "subtract" and plain.settings["trapezoid_floor"] == "none"
+    j = int(np.argmax(sub.W[3]))  # the floored synergy
+    assert sub.trapezoids[j]["onset_s"] == pytest.approx(0.2, abs=0.01)
+    assert plain.trapezoids[j]["onset_s"] < sub.trapezoids[j]["onset_s"] - 0.04
+    assert "baseline" not in sub.trapezoids[j]
+    with pytest.raises(ValueError, match="floor = 'median'"):
+        synergy.extract(m, n_range=[2], floor="median")
+
+
 def test_extract_rejects_bad_input():
     with pytest.raises(ValueError, match="non-negative"):
         synergy.extract(-np.ones((12, 50)))

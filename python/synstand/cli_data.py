@@ -214,7 +214,7 @@ def _summary(ex, out: Path) -> None:
 @click.option("--open-loop", is_flag=True, help="muscles supply the whole needed torque (do not subtract the closed loop's along the motion)")
 @click.option("--muscle-scale", type=click.Choice(["peak", "none"]), default="peak", show_default=True,
               help="NMF of each muscle scaled to its session peak (then mapped back to activation units), or of the raw activations")
-@click.option("--trapezoid-floor", "floor", type=click.Choice(["subtract", "none"]), default="subtract", show_default=True,
+@click.option("--trapezoid-floor", "floor", type=click.Choice(["subtract", "none"]), default="subtract", show_default=True,  # = synergy.TRIALS_FLOOR
               help="fit each temporal pattern as a constant floor (EMG baseline noise) + trapezoid and drive with the trapezoid, or fit the trapezoid alone")
 def extract_cmd(trials, out: Path, mapping, model_path, restarts, seed, n_max, n_forced, window, source, patterns, open_loop, muscle_scale, floor) -> None:
     """Extract a synergy model from TRIALS (C3D) and write it as OUT."""

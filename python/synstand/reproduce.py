@@ -335,7 +335,7 @@ def run(
             "n_chosen": int(a.n), "n_vaf90": int(a.n_vaf90), "rule_met": bool(ch.met), "rule": ch.rule,
             "anova_f": ch.anova_f, "anova_p": ch.anova_p, "step_p_holm": {str(k): v for k, v in ch.step_p_holm.items()},
             "pooled_r2": float(a.pooled_r2), "t_seat_off_model_s": float(ex.t_seat_off_model_s),
-            "trapezoids_rel_seat_off": a.trapezoids,
+            "trapezoids_rel_seat_off": a.trapezoids, "trapezoid_floor": a.settings.get("trapezoid_floor", "none"),
             "infeasible_frames": int(ex.prepared.solution.n_infeasible), "frames": int(len(ex.prepared.solution.feasible)),
             "plate_residual_rms_n": {k: v.mean(axis=0).tolist() for k, v in ex.prepared.plate_residual_rms_n.items()},
         },
@@ -627,6 +627,7 @@ def _runs_markdown(summary: Mapping[str, Any], key: str) -> str:
 def _synergies_markdown(summary: Mapping[str, Any]) -> str:
     e = summary["extraction"]
     off = e["t_seat_off_model_s"]
+    floor = e.get("trapezoid_floor", "none")
     head = ("| synergy | dominant muscles (weight ≥ 0.5 of max) | onset | rise end | plateau end | offset (s, from seat-off) | amplitude | fit R² "
             "| floor b | main-burst onset | secondary burst peak |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
     rows = []
@@ -639,8 +640,10 @@ def _synergies_markdown(summary: Mapping[str, Any]) -> str:
                     f"{'—' if mb is None else f'{mb:+.3f}'} | {'—' if sp is None else f'{sp:+.3f}'} |\n")
     return head + "".join(rows) + (
         f"\nTimes relative to seat-off; in simulation time add {off:.3f} s (the reference motion's seat-off). The drive is the trapezoid "
-        "fitted to the whole mean pattern; floor b (fit c ≈ b + trapezoid) and the main-burst onset (secondary bursts beyond a valley "
-        "below 30 % of the peak clipped) are diagnostics, not in the drive. A secondary burst before the main one means the synergy is "
+        "fitted to the whole mean pattern"
+        + (" above its floor b (fit c ≈ b + trapezoid; b, the EMG baseline noise, is not in the drive)" if floor == "subtract" else
+           "; floor b (fit c ≈ b + trapezoid) is a diagnostic, not in the drive")
+        + "; the main-burst onset (secondary bursts beyond a valley below 30 % of the peak clipped) is a diagnostic. A secondary burst before the main one means the synergy is "
         "also active earlier: the trapezoid onset then lies before it, and it is the onset the order claim uses.\n")
 
 

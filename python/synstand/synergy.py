@@ -424,8 +424,7 @@ def extract(
        Each fit also carries two diagnostics that are not part of the drive: `floor`, the b of
        the c ≈ b + trapezoid fit, and the main burst's fit (`main_burst_onset_s`, `secondary_bursts`, and
        `secondary_peak_s` when a secondary burst precedes the main one). On the reference subject
-       the floor is 0.02–0.05 (the EMG baseline noise; the true patterns have none), and S4's early
-       onset is a secondary burst (SOL during S1), not the floor.
+       the floor is 0.01–0.05 (the EMG baseline noise; the true patterns have none).
 
     `max_nmf_samples`: the NMFs of steps 1 and 3 run on every k-th sample so that a trial has at most
     this many (None: all). The activations are 25 Hz envelopes, so 2001 samples over 2 s decimated to
