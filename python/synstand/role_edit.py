@@ -20,7 +20,7 @@ with the paper's roles (PAPER.md §9: S1 RA, S2 TA, S3 VAS + ES, S4 SOL, in orde
 4. each column is renormalised to unit max, the amplitude absorbing the scale.
 
 The numbers of `PAPER_ROLES` were chosen by a search over 13 parameters of this edit (a
-random-walk search, kept in the issue-3 note, not in the code) whose score needed, at once: the
+random-walk search, `scripts/search_role_edit.py`) whose score needed, at once: the
 edited set passes the paper's Fig. 8 check in the model; and `synstand subject generate` +
 `synstand extract` on it choose N = 4 by the paper's rule, find S3 = VAS + ES and S4 after S3,
 and the extracted set passes Fig. 8 too. The ground truth is therefore a design, tuned so the
