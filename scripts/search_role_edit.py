@@ -12,7 +12,8 @@ A candidate scores (higher is better):
   1 → 4 minus every inversion (s), + S4's lead over S3 (capped at 0.1 s), +0.2 if every role
   muscle is ≥ 0.5 of its synergy's largest, +0.2 per Fig. 8 criterion the extracted set meets,
   and margins of the −100 ms run below η, of the −50 ms lift-off behind the strategy threshold and
-  of the standing runs above η.
+  of the standing runs above η; with `--robust`, +0.1 per Fig. 8 criterion the extracted set also
+  meets with the whole-body CoM (`outcome.com = whole_body`).
 Each step perturbs about a third of the parameters (Gaussian, 5 % of their range) and keeps the
 candidate if it scores at least as well. The shipped numbers came from this search (in an
 equivalent parametrisation, seeds 41–82 over ≈ 600 candidates) and were rounded to 3 decimals;
@@ -64,7 +65,7 @@ def fig8(model: Model):
     return ok, float(margin)
 
 
-def score(p: dict, refit: dict, work: Path) -> tuple[float, dict]:
+def score(p: dict, refit: dict, work: Path, robust: bool = False) -> tuple[float, dict]:
     base = Model.default()
     w, pats = role_edit.edit(base, refit["W"], refit["patterns"], to_edit(p))
     truth_path = synergy.write_synergy_toml(work / "truth.toml", w, pats, {})
@@ -93,7 +94,12 @@ def score(p: dict, refit: dict, work: Path) -> tuple[float, dict]:
     ex_path = synergy.write_synergy_toml(work / "extracted.toml", wx, tr, {})
     ok2, margin = fig8(base.with_synergies(ex_path))
     res["extracted_fig8"] = ok2
-    return sc + 0.2 * sum(ok2) + margin, res
+    sc += 0.2 * sum(ok2) + margin
+    if robust:
+        ok3, _ = fig8(base.replace({"outcome.com": "whole_body"}).with_synergies(ex_path))
+        res["extracted_fig8_whole_body_com"] = ok3
+        sc += 0.1 * sum(ok3)
+    return sc, res
 
 
 def main() -> None:
@@ -102,17 +108,18 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--start", type=Path, default=None, help="JSON of the starting parameters (default: PAPER_ROLES)")
     ap.add_argument("--out", type=Path, required=True, help="JSON lines, one per candidate")
+    ap.add_argument("--robust", action="store_true", help="also score Fig. 8 of the extracted set with the whole-body CoM")
     args = ap.parse_args()
     refit = synergy.read_synergy_toml(MODELS_DIR / "torque_refit_synergies.toml")
     p = json.loads(args.start.read_text()) if args.start else from_edit(role_edit.PAPER_ROLES)
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as work, args.out.open("a") as out:
-        best, res = score(p, refit, Path(work))
+        best, res = score(p, refit, Path(work), args.robust)
         out.write(json.dumps({"p": p, "score": best, "res": res}) + "\n")
         for _ in range(args.iterations):
             q = {k: float(np.clip(v + rng.normal(0, 0.05) * (BOUNDS[k][1] - BOUNDS[k][0]) * (rng.random() < 0.35), *BOUNDS[k]))
                  for k, v in p.items()}
-            s, res = score(q, refit, Path(work))
+            s, res = score(q, refit, Path(work), args.robust)
             out.write(json.dumps({"p": q, "score": s, "res": res}) + "\n")
             out.flush()
             if s >= best:
