@@ -342,7 +342,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--trials", type=int, default=17, help="reference subject trials for the extraction")
     ap.add_argument("--restarts", type=int, default=10, help="NMF restarts of the extraction")
     ap.add_argument("--rederive", action="store_true",
-                    help="also re-derive the fixed inputs (reference motion, provisional set, variant sets: steps 1–6); "
+                    help="also re-derive the fixed inputs (reference motion, torque-aware refit, variant sets: steps 1–6); "
                          "sensitive to last-bit changes of the engine, check Fig. 8 afterwards")
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -361,9 +361,11 @@ def main(argv: list[str] | None = None) -> None:
         write_synergy_toml(out / "torque_refit_synergies.toml", fit.W, fit.trapezoids, prov)
         update_hashes(out / "default.toml", ("reference_motion.csv",))
         print(f"wrote {out / 'reference_motion.csv'} and {out / 'torque_refit_synergies.toml'}")
-    write_ground_truth(Model.from_toml(out / "default.toml"), out / "torque_refit_synergies.toml", out / "provisional_synergies.toml")
+    if args.rederive:  # default.toml's hash of the new reference motion: load it again
+        model = Model.from_toml(out / "default.toml")
+    write_ground_truth(model, out / "torque_refit_synergies.toml", out / "provisional_synergies.toml")
     print(f"wrote {out / 'provisional_synergies.toml'} (step 6b: the role edit of the torque-aware refit)")
-    provisional = Model.from_toml(out / "default.toml").with_synergies(out / "provisional_synergies.toml")
+    provisional = model.with_synergies(out / "provisional_synergies.toml")
     ex = extract_nominal(provisional, out / "nominal_synergies.toml", args.seed, args.trials, args.restarts)
     update_hashes(out / "default.toml")
     r2 = {k: round(float(v.mean()), 4) for k, v in ex.analysis.r2.items()}
