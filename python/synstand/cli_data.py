@@ -48,7 +48,7 @@ def generate_cmd(n_trials: int, seed: int, out: Path, model_path: str | None, sy
     if syn_path:
         model = model.with_synergies(syn_path)
     elif model_path is None:  # the default model's nominal set is extracted from this subject: its truth is the provisional set
-        model = model.with_synergies(subject.PROVISIONAL_SYNERGIES)
+        model = subject.provisional_model(model)
     with _progress() as prog:
         task = prog.add_task("generating trials", total=n_trials)
         s = subject.generate(out, n_trials=n_trials, seed=seed, model=model, torque_consistent=not no_torque_consistency,
@@ -86,7 +86,7 @@ def synergies_cmd(out: Path, n_trials: int, seed: int, restarts: int, keep: Path
     from synstand import subject, synergy
 
     model = _model(model_path)
-    truth = model if model_path is not None else model.with_synergies(subject.PROVISIONAL_SYNERGIES)
+    truth = model if model_path is not None else subject.provisional_model(model)
     with tempfile.TemporaryDirectory() as tmp:
         folder = keep if keep is not None else Path(tmp)
         with _progress() as prog:

@@ -61,7 +61,7 @@ SYNTHETIC_NOTE = ("synthetic reference subject: trials built from known synergie
 
 #: The reference subject's ground truth for the default model: the provisional synergy set that
 #: `python -m synstand.nominal` derives from the reference motion (static optimisation → NMF →
-#: trapezoids → torque-aware refit). The default model's own nominal set is *extracted* from
+#: trapezoids → torque-aware refit → the role edit of `synstand.role_edit`). The default model's own nominal set is *extracted* from
 #: trials generated with this set, so the truth never depends on the file it regenerates.
 PROVISIONAL_SYNERGIES = MODELS_DIR / "provisional_synergies.toml"
 
