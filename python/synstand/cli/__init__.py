@@ -29,6 +29,7 @@ COMMAND_MODULES = {
     "view": "synstand.cli.record",
     "reproduce": "synstand.cli.reproduce",
     "calibrate": "synstand.cli.calibrate",
+    "ensemble": "synstand.cli.ensemble",
 }
 
 

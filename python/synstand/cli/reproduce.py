@@ -49,8 +49,21 @@ from synstand.study.metrics import SYNTHETIC_NOTE
     "synergies are the nominal set",
 )
 @click.option("--no-record", is_flag=True, help="do not write the Rerun recordings")
+@click.option(
+    "--ensemble/--no-ensemble",
+    "with_ensemble",
+    default=None,
+    help="Fig. 8 and its δ3 boundaries over issue 8's ensemble (default: on, off with --quick; "
+    "≈ 1–2 min on 2 cores)",
+)
 def reproduce_cmd(
-    trials_dir: Path | None, out: Path, quick: bool, seed: int, model_path: Path | None, no_record: bool
+    trials_dir: Path | None,
+    out: Path,
+    quick: bool,
+    seed: int,
+    model_path: Path | None,
+    no_record: bool,
+    with_ensemble: bool | None,
 ) -> None:
     """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's
     claims checked."""
@@ -66,6 +79,7 @@ def reproduce_cmd(
             record=not no_record,
             model_path=model_path,
             progress=cb,
+            with_ensemble=with_ensemble,
         )
     t = Table(title="the paper's claims (PAPER.md §9), recomputed by this run", show_lines=True)
     for c in ("claim", "paper", "extracted synergies", "holds", "nominal synergies", "holds"):

@@ -32,7 +32,9 @@ class Boundary:
         return 0.5 * (self.below_s + self.above_s)
 
 
-def _classes(model: Model, key: str, values: np.ndarray, threads: int) -> list[str]:
+def classes(model: Model, key: str, values: np.ndarray, threads: int = 2) -> list[str]:
+    """The outcome class at each value of `key`: the label, its strategy if stood up, and
+    `/stays_up` when the body stays up to the horizon."""
     eng = _core.SweepEngine(model.core, [([key], np.asarray(values, float)[:, None])], None, threads)
     r = eng.run(0, len(values))
     return [
@@ -61,13 +63,13 @@ def find(
         )
     n = int(round((hi_s - lo_s) / coarse_step_s)) + 1
     grid = np.round(lo_s + coarse_step_s * np.arange(n), 9)
-    cls = _classes(model, key, grid, threads)
+    cls = classes(model, key, grid, threads)
     brackets = [(grid[i], grid[i + 1], cls[i], cls[i + 1]) for i in range(n - 1) if cls[i] != cls[i + 1]]
     while any(hi - lo > tol_s for lo, hi, _, _ in brackets):
         done = [b for b in brackets if b[1] - b[0] <= tol_s]
         open_ = [b for b in brackets if b[1] - b[0] > tol_s]
         mids = [0.5 * (lo + hi) for lo, hi, _, _ in open_]
-        mid_classes = _classes(model, key, np.array(mids), threads)
+        mid_classes = classes(model, key, np.array(mids), threads)
         for (lo, hi, c_lo, c_hi), m, c in zip(open_, mids, mid_classes, strict=True):
             if c == c_lo:
                 done.append((m, hi, c_lo, c_hi))
@@ -82,3 +84,12 @@ def find(
 def margins(bounds: list[Boundary], points_s: tuple[float, ...] = PAPER_POINTS_S) -> dict[float, float]:
     """Distance (s) of each point to the nearest boundary (inf where there is none)."""
     return {p: min((abs(b.at_s - p) for b in bounds), default=float("inf")) for p in points_s}
+
+
+def segments(
+    bounds: list[Boundary], lo_s: float, hi_s: float, class_at_lo: str
+) -> list[tuple[float, float, str]]:
+    """The axis [lo, hi] cut at the boundaries: (start, end, class) per interval."""
+    cuts = [lo_s] + [b.at_s for b in bounds] + [hi_s]
+    names = [bounds[0].class_below if bounds else class_at_lo] + [b.class_above for b in bounds]
+    return [(cuts[i], cuts[i + 1], names[i]) for i in range(len(names))]

@@ -116,6 +116,59 @@ def _r2_markdown(summary: Mapping[str, Any]) -> str:
     return head + "".join(rows)
 
 
+def _boundaries_markdown(summary: Mapping[str, Any], figs: Mapping[str, Path]) -> list[str]:
+    """Fig. 8 as a prediction: the δ3 boundaries of each set and their spread over the ensemble."""
+    bounds = summary.get("boundaries") or {}
+    if not bounds:
+        return []
+    lines = [
+        "## Fig. 8 as a prediction: the δ3 boundaries and the ensemble",
+        "",
+        "Where along δ3 the outcome class (label, strategy, stays up to the horizon) changes, "
+        "found on a 5 ms grid of the sweep engine and bisected to 0.5 ms over −200 … +200 ms "
+        "(`synstand fig8 --boundaries`, `synstand ensemble`).",
+        "",
+        "| set | boundaries (ms): class below → above | paper's pattern | distance of the paper's points "
+        "to the nearest boundary (ms) |",
+        "|---|---|---|---|",
+    ]
+    for key, b in bounds.items():
+        txt = "; ".join(
+            f"{x['at_ms']:+.1f} ({x['below'].replace('stood_up-', '')}→{x['above'].replace('stood_up-', '')})"
+            for x in b["boundaries"]
+        )
+        failed = [
+            k.removeprefix("criterion: ") for k, v in b.items() if k.startswith("criterion: ") and not v
+        ]
+        verdict = "holds" if b["pattern_holds"] else "no: " + ", ".join(failed)
+        near = ", ".join(f"{p}: {'—' if m is None else f'{m:.1f}'}" for p, m in b["margins_ms"].items())
+        lines.append(f"| {key} | {txt or 'none'} | {verdict} | {near} |")
+    ens = summary.get("ensemble") or {}
+    members = ens.get("members") or []
+    if members:
+        n = sum(m["pattern_holds"] for m in members)
+        lines += [
+            "",
+            f"Over the ensemble of {len(members)} members (body mass and f_max ±5 %, delay 90/110 ms, "
+            "chair ±2 cm with the seated start re-derived, dt 0.5 ms, short-range stiffness ±20 %, "
+            "postural gains ±20 %, η ±2 cm; the nominal synergies as they are), the paper's pattern "
+            f"holds in **{n} of {len(members)}**; the boundaries' spread:",
+            "",
+            "| boundary (first of its kind per member) | members | min (ms) | median (ms) | max (ms) |",
+            "|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {k.replace('stood_up-', '')} | {v['members']} | {v['min_ms']:+.1f} | {v['median_ms']:+.1f} | "
+            f"{v['max_ms']:+.1f} |"
+            for k, v in ens["spread"].items()
+        ]
+        lines += ["", "Every member's row: `ensemble.md`."]
+    if "ensemble" in figs:
+        lines += ["", f"![Fig. 8 over the ensemble]({figs['ensemble'].name})"]
+    lines.append("")
+    return lines
+
+
 def write_report(
     path: Path, summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], figs: Mapping[str, Path]
 ) -> Path:
@@ -217,6 +270,7 @@ def write_report(
             "",
             fig(f"fig8_{key}", f"Fig. 8 {key}"),
         ]
+    lines += _boundaries_markdown(summary, figs)
     if DIAGNOSTIC_SET in summary["sets"]:
         d = summary["sets"][DIAGNOSTIC_SET]
         cells = _fig8_cells(d, summary["height_threshold_m"])

@@ -47,6 +47,7 @@ from synstand.data import kinematics as kin
 from synstand.data.synergy_file import PROVENANCE_DISTRIBUTIONS, read_synergy_toml, write_synergy_toml
 from synstand.model import Model
 from synstand.simulate import Result, Trajectory, simulate
+from synstand.study import boundaries, ensemble
 from synstand.study.claims import claims
 from synstand.study.metrics import (
     D3_S,
@@ -208,9 +209,12 @@ def run(
     record: bool = True,
     model_path: str | Path | None = None,
     progress: Progress | None = None,
+    with_ensemble: bool | None = None,
 ) -> Reproduction:
     """The whole study into `out` (see the module doc). `quick`: 5 trials, 2 NMF restarts, N ≤ 6,
-    recordings at 10 ms (for tests); else 17 trials, 10 restarts, N = 1 … 8, every 1 ms frame."""
+    recordings at 10 ms (for tests); else 17 trials, 10 restarts, N = 1 … 8, every 1 ms frame.
+    `with_ensemble` (default: not `quick`): Fig. 8 and its boundaries over issue 8's ensemble with
+    the nominal set (`study/ensemble.py`, ≈ 1–2 min on 2 cores)."""
     t_start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -322,6 +326,21 @@ def run(
     # Cross-check: the same Fig. 8 points of the nominal set through the sweep engine (parquet,
     # `synstand map`-ready).
     sweep_check = _sweep_check(out, base, model_path, sets["nominal"], step)
+    # Fig. 8 as a prediction: the δ3 boundaries of both sets and, for the nominal set, over the
+    # ensemble (issue 8).
+    bounds = {}
+    for key in ("nominal", "extracted"):
+        if sets[key].shifted == 3:
+            step("δ3 boundaries (bisection to 0.5 ms)", 0, 1)
+            bounds[key] = ensemble.evaluate(models[key], name=f"{key} set", synergies=key).row()
+    step("δ3 boundaries (bisection to 0.5 ms)", 1, 1)
+    ens_rows: list[dict[str, Any]] = []
+    ens_spread: dict[str, Any] = {}
+    if (not quick if with_ensemble is None else with_ensemble) and sets["nominal"].shifted == 3:
+        ens = ensemble.run(base, progress=step)
+        ens_rows = [r.row() for r in ens]
+        ens_spread = ensemble.spread(ens)
+        (out / "ensemble.md").write_text(ensemble.markdown(ens))
 
     # 4. Summary (results.json), figures, recordings, claims, report.
     ch = a.choice
@@ -369,6 +388,8 @@ def run(
         "sets": per_set,
         "swap_diagnostic": swaps,
         "sweep_check": sweep_check,
+        "boundaries": bounds,
+        "ensemble": {"members": ens_rows, "spread": ens_spread},
         "model_path": None if model_path is None else str(model_path),
     }
     truth_file = Path(paths[0]).parent / "ground_truth_synergies.toml"
@@ -383,6 +404,15 @@ def run(
     summary = _jsonable(summary)
     step("figures", 0, 1)
     figs = figures.all_figures(out, summary, ex, {k: sets[k] for k in SETS}, trials)
+    band_rows = list(bounds.values()) + ens_rows[1:]  # the ensemble's first member is the nominal
+    if band_rows:
+        figs["ensemble"] = figures.ensemble_bands(
+            out / "ensemble_bands.png",
+            band_rows,
+            [p * 1000 for p in boundaries.PAPER_POINTS_S],
+            title="Fig. 8 along δ3: both sets, then the ensemble with the nominal set "
+            "(✓/✗: the paper's pattern)",
+        )
     step("figures", 1, 1)
     recs: dict[str, Path] = {}
     if record:

@@ -405,3 +405,51 @@ def _paper_in_facet(facet: str, fv: float, lab: str) -> bool:
     if facet != PAPER_AXIS:
         return True
     return f"δ3 {fv * 1000:g} ms" in lab
+
+
+def _band_colour(cls: str) -> str:
+    label, _, rest = cls.partition("-")
+    strategy = rest.split("/")[0]
+    return (
+        STRATEGY_COLOURS[strategy]
+        if label == "stood_up" and strategy in STRATEGY_COLOURS
+        else LABEL_COLOURS[label.split("/")[0]]
+    )
+
+
+def ensemble_bands(
+    path: Path, rows: Sequence[Mapping[str, Any]], paper_points_ms: Sequence[float], title: str = ""
+) -> Path:
+    """Issue 8's ensemble figure: one row of coloured bands along δ3 per member (outcome class:
+    label, and strategy if stood up; hatched where the body stays up to the horizon), the
+    paper's five points marked. `rows` are `study.ensemble.MemberResult.row()` dicts."""
+    fig, ax = plt.subplots(figsize=(10, 0.42 * len(rows) + 1.6))
+    for i, r in enumerate(rows):
+        y = len(rows) - 1 - i
+        for seg in r["segments"]:
+            a, b, cls = seg["from_ms"], seg["to_ms"], seg["class"]
+            ax.barh(y, b - a, left=a, height=0.8, color=_band_colour(cls), edgecolor="none")
+            if cls.endswith("/stays_up"):
+                ax.barh(y, b - a, left=a, height=0.8, color="none", edgecolor="black", hatch="////", lw=0)
+        mark = "✓" if r["pattern_holds"] else "✗"
+        ax.text(1.01, y, mark, transform=ax.get_yaxis_transform(), va="center", fontsize=10)
+    names = [r["member"] + (" (re-derived)" if r["synergies"] == "re-derived" else "") for r in rows]
+    ax.set_yticks(range(len(rows)), names[::-1])
+    for p in paper_points_ms:
+        ax.axvline(p, color="black", lw=1, ls="--")
+    lo = min(s["from_ms"] for r in rows for s in r["segments"])
+    hi = max(s["to_ms"] for r in rows for s in r["segments"])
+    ax.set_xlim(lo, hi)
+    ax.set_xlabel("δ3, onset shift of synergy 3 (ms); dashed: the paper's five points")
+    handles = [
+        Patch(color=LABEL_COLOURS["unable_to_lift"], label="unable to lift"),
+        Patch(color=LABEL_COLOURS["fell_backward"], label="fell backward"),
+        Patch(color=STRATEGY_COLOURS["momentum"], label="stood up, momentum"),
+        Patch(color=STRATEGY_COLOURS["stabilisation"], label="stood up, stabilisation"),
+        Patch(color=LABEL_COLOURS["fell_forward"], label="fell forward"),
+        Patch(facecolor="white", edgecolor="black", hatch="////", label="stays up to the horizon"),
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8)
+    ax.set_title(title or "Fig. 8 over the ensemble (✓/✗: the paper's pattern at its five points)")
+    fig.tight_layout(rect=(0, 0.8 / fig.get_figheight(), 1, 1))
+    return _save(fig, path)
