@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.synstand-installed
 
-.PHONY: setup demo test test-fast test-rust test-python lint bench bench-rss nominal clean
+.PHONY: setup demo test test-fast test-rust test-python lint bench bench-rss bench-calibrate seeds nominal clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -62,6 +62,15 @@ bench: setup
 
 bench-rss: setup
 	$(BIN)/python benchmarks/bench_sweep.py
+
+## The calibration rule's time on the default (issue 8's goal ≤ 10 min on 2 cores; ≈ 3–5 min).
+bench-calibrate: setup
+	$(BIN)/python benchmarks/bench_calibrate.py
+
+## Issue 8's subject-seed check: the reference subject at seeds 1–5, each extracted and calibrated
+## by the rule, and the paper's pattern of each (≈ 5 min per seed on 2 cores; resumable).
+seeds: setup
+	$(BIN)/python -m tools.calibration.seeds --out out/seeds
 
 ## Regenerate the reference motion and nominal synergies (models/), reproducibly. The tools live in
 ## tools/calibration (not in the wheel) and run from the repository root.

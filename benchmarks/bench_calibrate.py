@@ -1,0 +1,59 @@
+"""Benchmark: `synstand calibrate` on the default model from the reference subject's extracted set
+(`make nominal`'s step 10), as the README states it (issue 8's goal: ≤ 10 min on 2 cores).
+
+Reports the wall time, the time per generation and the simulated seconds per wall second, with the
+CPU model and thread count; the result's cost shows it is the same search as `make nominal`'s.
+
+    python benchmarks/bench_calibrate.py [--generations 200] [--threads 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import synstand
+from synstand.study import calibrate as rule
+
+START = Path(__file__).resolve().parents[1] / "models" / "extracted_synergies.toml"
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo; the platform's processor string elsewhere)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def main() -> None:
+    """Time one calibration."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--generations", type=int, default=rule.Settings.generations)
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    start = synstand.Model.default().with_synergies(START)
+    settings = rule.Settings(generations=args.generations)
+    runs_per_gen = settings.population * len(rule.scenarios(start, settings))
+    t0 = time.perf_counter()
+    res = rule.calibrate(start, settings, threads=args.threads)
+    wall = time.perf_counter() - t0
+    horizon = start.get("simulation.duration_s")
+    sim_rate = args.generations * runs_per_gen * horizon / wall
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} logical), {args.threads} threads")
+    print(
+        f"calibrate: {args.generations} generations × {runs_per_gen} runs of ≤ {horizon:g} s in {wall:.1f} s "
+        f"({wall / args.generations:.2f} s per generation; {sim_rate:.0f} simulated s "
+        f"per wall s at most, early stop shortens runs); cost {res.cost:.4f} "
+        f"(generation {res.generation + 1})"
+    )
+
+
+if __name__ == "__main__":
+    main()
