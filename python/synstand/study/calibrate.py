@@ -196,7 +196,8 @@ def calibrate(
     scen = scenarios(base, s)
     n_bodies = len(s.ensemble)
     paths = list(genome.values(np.zeros(genome.dim)).keys())
-    key = (asdict(s), genome.start, base.get("simulation.duration_s"))
+    # The checkpoint belongs to this search: these settings, this start set and this body.
+    key = (asdict(s), genome.start, [(path, value) for path, value, *_ in base.params()])
     state = _load_checkpoint(checkpoint, key)
     if state is None:
         opts = {

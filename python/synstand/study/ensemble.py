@@ -261,7 +261,8 @@ def rule_rederiver(
 
     def rederive(member_model: Model, member: Member) -> Model:
         start = member_model.with_synergies(start_synergies)
-        slug = "".join(c if c.isalnum() else "_" for c in member.name)
+        sign = member.name.replace("+", "plus").replace("−", "minus")
+        slug = "".join(c if c.isalnum() else "_" for c in sign)
         res = rule.calibrate(start, settings, threads=threads, checkpoint=cache_dir / f"{slug}.ckpt")
         return start.replace(res.values)
 
