@@ -58,6 +58,9 @@ def test_same_seed_same_bytes_and_resume(model: synstand.Model, tmp_path: Path) 
     rule.calibrate(model, replace(TINY, generations=1), checkpoint=ckpt)
     with pytest.raises(synstand.SynstandError, match="checkpoint of another model or other settings"):
         rule.calibrate(model, replace(TINY, generations=2, seed=5), checkpoint=ckpt)
+    heavier = model.replace({"segments.hat.mass_kg": model.get("segments.hat.mass_kg") * 1.05})
+    with pytest.raises(synstand.SynstandError, match="checkpoint of another model"):  # same synergies
+        rule.calibrate(heavier, replace(TINY, generations=1), checkpoint=ckpt)
     # Same settings but one more generation: a different key, so it must start anew — use the
     # full settings from the start instead and resume after the first generation.
     ckpt2 = tmp_path / "search2.ckpt"

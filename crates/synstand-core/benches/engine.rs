@@ -5,6 +5,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use synstand_core::forward::{derivative, part, Outputs};
 use synstand_core::integrator::rk4_step;
+use synstand_core::model::ParamValue;
 use synstand_core::muscle::Vec12;
 use synstand_core::passive::joint_resistance;
 use synstand_core::postural::{postural_torque, DelayLine};
@@ -39,6 +40,21 @@ fn benches(c: &mut Criterion) {
     });
     c.bench_function("simulate_3s_no_record", |b| b.iter(|| simulate(black_box(&e), Some(3.0), false)));
     c.bench_function("simulate_3s_record", |b| b.iter(|| simulate(black_box(&e), Some(3.0), true)));
+
+    // What each of issue 7's stages costs in a whole 3 s run: the default with one stage (or both)
+    // switched off, beside the default above. (Switched off, the run is also another motion: the
+    // cost difference is the stage's arithmetic plus how long the run lasts, all 3 s here.)
+    let mut g = c.benchmark_group("simulate_3s_without");
+    for (name, switches) in [
+        ("intrinsic", &["intrinsic.enabled"][..]),
+        ("stance", &["stance.enabled"][..]),
+        ("intrinsic_and_stance", &["intrinsic.enabled", "stance.enabled"][..]),
+    ] {
+        let m = e.model.with_changes(switches.iter().map(|p| (*p, ParamValue::Bool(false)))).expect("known switches");
+        let es = Engine::new(m);
+        g.bench_function(name, |b| b.iter(|| simulate(black_box(&es), Some(3.0), false)));
+    }
+    g.finish();
 
     // Stages of one derivative.
     let (q, qd) = (part(&x, 0), part(&x, 1));
