@@ -45,7 +45,7 @@ def mjcf(model: synstand.Model) -> str:
     """The skeleton as MJCF: x forward, z up (synstand's y), hinges about y.
 
     A positive rotation about +y tilts a z-up segment toward +x, i.e. forward, as synstand's
-    absolute angles φ. Relative angles (MODEL.md): φ_thigh = θ1 − θ2, so the knee hinge turns
+    absolute angles φ. Relative angles (docs/model.md): φ_thigh = θ1 − θ2, so the knee hinge turns
     about −y; ankle, hip and trunk about +y.
     """
     axes = {"ankle": "0 1 0", "knee": "0 -1 0", "hip": "0 1 0", "trunk": "0 1 0"}

@@ -359,7 +359,7 @@ def test_inverse_dynamics_batch_vs_single(model):
 
 def test_seated_inverse_dynamics_is_in_equilibrium(model):
     inv = model.inverse_dynamics(SEATED, np.zeros(4), np.zeros(4))
-    # MODEL.md: ≈ 604 N on the seat; the joints need almost no torque.
+    # docs/model.md: ≈ 604 N on the seat; the joints need almost no torque.
     assert inv.force_chair[1] == pytest.approx(604.0, abs=5.0)
     assert np.abs(inv.torque).max() < 3.0
     w = (sum(s.mass_kg for s in model.segments) + model.get("body.feet_mass_kg")) * model.gravity_mps2

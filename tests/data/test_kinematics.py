@@ -1,4 +1,4 @@
-"""Joint angles from markers (MODEL.md conventions), derivatives, seat-off detection, alignment."""
+"""Joint angles from markers (docs/model.md conventions), derivatives, seat-off detection, alignment."""
 
 import numpy as np
 import pytest

@@ -5,7 +5,7 @@
 regenerates the reference subject's ground truth `models/provisional_synergies.toml` (step 6b) and
 `models/nominal_synergies.toml` (steps 7–9) from the shipped reference motion and torque-aware
 refit, and updates the hashes in `models/default.toml`; with `--rederive` it first re-derives those
-fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item 6; PAPER.md §5):
+fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item 6; docs/model.md §5):
 
 1. reference motion: optimised smooth sit-to-stand (`reference_design`);
 2. inverse dynamics along it: the joint torques needed, with joint resistance and chair;
@@ -16,7 +16,7 @@ fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item
 5. NMF (scikit-learn) with N synergies → W, C; trapezoid fits of C;
 6. a torque-aware refit: W and the trapezoid times adjusted by bounded least squares so that
    the synergies' muscle torques along the reference match the needed ones (trapezoids alone
-   miss them by up to ±25 N·m, MODEL.md) — what remains is left to feedback
+   miss them by up to ±25 N·m, docs/model.md) — what remains is left to feedback
    (`models/torque_refit_synergies.toml`);
 6b. the role edit (`tools.calibration.role_edit`): the refit's lumbar extensors move from S2 to S3 and
    the trapezoids of S2–S4 are moved, with the numbers of `role_edit.PAPER_ROLES`, so that the set
@@ -101,7 +101,7 @@ def reference_motion(model: Model, targets: DesignTargets = DesignTargets()):
 
 # Template EMG for eq. (15)'s m̂ where no recording exists: muscle activity of sit-to-stand
 # as the literature and the paper describe it, built from the paper's four synergy roles
-# (PAPER.md §9): S1 trunk flexion (RA, with IL) for momentum; S2 TA pulls the shank and the
+# (docs/model.md §9): S1 trunk flexion (RA, with IL) for momentum; S2 TA pulls the shank and the
 # CoM forward; S3 VAS and ES (with GMA, RF, hamstrings) extend the body around seat-off;
 # S4 SOL (with GAS) decelerates the CoM and holds quiet standing (also Goulart & Valls-Solé
 # 1999; Khemlani et al. 1999). Times (onset, peak, offset) relative to seat-off, s; offset

@@ -1,14 +1,14 @@
-"""Design of the reference subject's sit-to-stand motion (MODEL.md "The reference subject's motion").
+"""Design of the reference subject's sit-to-stand motion (docs/model.md §5).
 
 Each joint moves from the seated equilibrium to a peak and on to quiet standing in two
 minimum-jerk strokes (Flash & Hogan 1985), at rest at both ends and at the peak. The 16
 stroke times and peak angles minimise the muscle effort Σ m² of the static optimisation
 (eq. 15 with m̂ = 0; a torque miss is penalised) along the motion, with soft targets from
 the sit-to-stand literature (Schenkman 1990; Riley 1991; Kawagoe 1993; Yoshioka 2007) as
-MODEL.md states them: seat-off at ≈ 35–45 % of the movement with the CoM just behind the
+docs/model.md states them: seat-off at ≈ 35–45 % of the movement with the CoM just behind the
 heel, peak hip flexion 100–115°, peak dorsiflexion 15–25° after seat-off, trunk lean 40–50°,
 standing CoM ≈ 5 cm in front of the ankle. Hand-keyframed motions are infeasible for the
-dorsiflexors (MODEL.md findings), hence the optimisation. Nelder–Mead from a fixed start:
+dorsiflexors (docs/model.md §10), hence the optimisation. Nelder–Mead from a fixed start:
 deterministic.
 """
 
@@ -25,17 +25,17 @@ from synstand.model import Model
 
 @dataclass(frozen=True)
 class DesignTargets:
-    """What the reference motion is designed to meet (MODEL.md's ranges)."""
+    """What the reference motion is designed to meet (docs/model.md's ranges)."""
 
-    t_start_s: float = 0.3  # seated at rest before (MODEL.md prototype: sit 0–0.3 s)
-    t_end_s: float = 2.5  # latest end of the movement (MODEL.md: 1.7–2.3 s of movement)
+    t_start_s: float = 0.3  # seated at rest before (docs/model.md §10 prototype: sit 0–0.3 s)
+    t_end_s: float = 2.5  # latest end of the movement (docs/model.md: 1.7–2.3 s of movement)
     duration_s: float = 3.0
     seat_off_s: tuple[float, float] = (1.0, 1.2)  # ≈ 35–45 % of a ≈ 2 s movement
     seat_off_com_x_m: float = -0.09  # CoM just behind the heel edge (−0.10 m) at seat-off
     hip_peak_rad: tuple[float, float] = (1.75, 2.0)  # 100–115°
     ankle_peak_rad: tuple[float, float] = (0.26, 0.44)  # 15–25°, after seat-off
     trunk_lean_peak_rad: tuple[float, float] = (0.70, 0.87)  # HAT 40–50° from vertical
-    stand_com_x_m: float = 0.05  # quiet standing CoM in front of the ankle (MODEL.md: 4–6 cm)
+    stand_com_x_m: float = 0.05  # quiet standing CoM in front of the ankle (docs/model.md: 4–6 cm)
 
 
 def standing_posture(model: Model, com_x_m: float) -> np.ndarray:

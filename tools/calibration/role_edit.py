@@ -8,7 +8,7 @@ does: eq. (15) makes every trial's activations torque-consistent, so ES follows 
 and NMF groups it with whatever synergy has that time course (issue 3 note).
 
 `edit` turns the refit into the reference subject's ground truth (`models/provisional_synergies.toml`)
-with the paper's roles (PAPER.md §9: S1 RA, S2 TA, S3 VAS + ES, S4 SOL, in order 1 → 4):
+with the paper's roles (docs/model.md §9: S1 RA, S2 TA, S3 VAS + ES, S4 SOL, in order 1 → 4):
 
 1. the lumbar extensors of S2 move to S3, with the same activation (scaled by S2's over S3's
    amplitude), and S3's LD becomes ES of the same lumbar torque (F_max · r ratio);

@@ -1,5 +1,5 @@
-//! Chair reaction Φ(θ, θ̇), applied at the hip joint, PAPER.md eq. (1) and §8
-//! (values and the horizontal law: MODEL.md "Chair").
+//! Chair reaction Φ(θ, θ̇), applied at the hip joint, the paper's eq. (1) and §8
+//! (values and the horizontal law: docs/model.md §2).
 
 use crate::model::Chair;
 use crate::skeletal::{Chain, Kinematics, Vec2, Vec4};

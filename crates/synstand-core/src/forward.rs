@@ -1,4 +1,4 @@
-//! The staged derivative of the closed-loop model (PAPER.md Fig. 1):
+//! The staged derivative of the closed-loop model (the paper's Fig. 1):
 //! position → reference → actuation (synergies → muscles, postural control, impedance,
 //! joint resistance, chair) → acceleration (eq. 1).
 

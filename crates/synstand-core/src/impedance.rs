@@ -1,4 +1,4 @@
-//! Delay-free intrinsic muscle impedance: our addition to the paper's model (MODEL.md,
+//! Delay-free intrinsic muscle impedance: our addition to the paper's model (docs/model.md,
 //! "What a feasibility prototype found"). Delayed feedback alone (λ = 100 ms) cannot hold
 //! this body: its fastest unstable mode (knee buckling, ≈ 14.7 s⁻¹) breaks the delayed-PD
 //! bound aλ < √2. Muscle short-range stiffness and damping act without neural delay; this

@@ -1,4 +1,4 @@
-//! Classical 4th-order Runge–Kutta with a fixed step (PAPER.md §5: RK4, Δt = 1 ms).
+//! Classical 4th-order Runge–Kutta with a fixed step (docs/model.md §5: RK4, Δt = 1 ms).
 
 /// One RK4 step of dx/dt = f(t, x). `f` returns None when the state is not valid; the
 /// first stage's evaluation is the one at (t, x), which callers record.

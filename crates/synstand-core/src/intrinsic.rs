@@ -10,7 +10,7 @@
 //! large voluntary movement through with at most the yield force γ ε F_i.
 //!
 //! Per muscle i, with s_i the stretch of the element (state, m) and v_i = −Σ_k r_ik θ̇_k the
-//! lengthening velocity of the muscle (MODEL.md "Muscles"):
+//! lengthening velocity of the muscle (docs/model.md §3):
 //!   F_srs,i = γ a_i F_max,i · clamp(s_i, −ε l_opt,i, ε l_opt,i) / l_opt,i
 //!   ṡ_i     = v_i − (s_i − clamp(s_i, ±ε l_opt,i)) / τ_y
 //! i.e. the element follows the muscle's length inside the limit and relaxes to the limit with

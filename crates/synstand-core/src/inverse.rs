@@ -1,4 +1,4 @@
-//! Inverse dynamics (PAPER.md §5 step 1) and the activation optimisation of eq. (15).
+//! Inverse dynamics (docs/model.md §5 step 1) and the activation optimisation of eq. (15).
 
 use crate::chair::chair_torques;
 use crate::forward::Engine;

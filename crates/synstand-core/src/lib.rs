@@ -1,4 +1,4 @@
-//! synstand-core: the sit-to-stand neuro-musculoskeletal model of PAPER.md in pure Rust.
+//! synstand-core: the sit-to-stand neuro-musculoskeletal model of the paper (docs/model.md) in pure Rust.
 //!
 //! Stages, as in the paper's block diagram (Fig. 1): [`skeletal`] (eq. 1), [`passive`]
 //! (eq. 2), [`chair`], [`muscle`] (eqs. 3–8), [`synergy`] (eqs. 9–12, 16), [`postural`]

@@ -1,5 +1,5 @@
-//! Hill-type muscles, PAPER.md eqs. (3)–(8); lengths and velocities from constant moment
-//! arms (MODEL.md "Muscles"): l_i = l_ref,i − Σ_k r_ik (θ_k − θ_ref,k), v_i = −Σ_k r_ik θ̇_k.
+//! Hill-type muscles, the paper's eqs. (3)–(8); lengths and velocities from constant moment
+//! arms (docs/model.md §3): l_i = l_ref,i − Σ_k r_ik (θ_k − θ_ref,k), v_i = −Σ_k r_ik θ̇_k.
 
 use crate::fastexp;
 use crate::model::{Model, MuscleLaw, PassiveLaw, VelocityReference, N_MUSCLES};
@@ -10,7 +10,7 @@ pub type Vec12 = SVector<f64, N_MUSCLES>;
 /// Moment-arm matrix, rows = joints, columns = muscles (so τ = R F, eq. (3)).
 pub type Mat4x12 = SMatrix<f64, 4, N_MUSCLES>;
 
-/// Force–length factor f_l, eq. (6), with width w (MODEL.md: w = 1 as printed).
+/// Force–length factor f_l, eq. (6), with width w (docs/model.md: w = 1 as printed).
 #[inline(always)]
 pub fn force_length(l_norm: f64, width: f64) -> f64 {
     let x = (l_norm - 1.0) / width;

@@ -1,5 +1,5 @@
-//! Outcome of a run: label, strategy and metrics, in exactly the order of MODEL.md
-//! "Success criteria" (PAPER.md §6, Section III-A / IV-C of the paper).
+//! Outcome of a run: label, strategy and metrics, in exactly the order of docs/model.md §6
+//! (Section III-A / IV-C of the paper).
 
 use crate::model::{LiftOff, OutcomeCriteria, JOINT_NAMES};
 use crate::skeletal::{Vec2, Vec4};
@@ -338,7 +338,7 @@ impl Tracker {
 
     /// Label and stays_up can no longer change. An exit before success does not settle the
     /// run: the CoM may come back over the feet and reach η, which is a success (success
-    /// comes first in the criteria's order; MODEL.md's −100 ms run dips behind the feet and
+    /// comes first in the criteria's order; docs/model.md's −100 ms run dips behind the feet and
     /// recovers), so stopping there would turn a success into a fall.
     pub fn settled(&self) -> bool {
         self.diverged || self.later_fall.is_some()

@@ -1,4 +1,4 @@
-//! Joint resistance D(θ, θ̇), PAPER.md eq. (2) (form and values: MODEL.md "Joint resistance").
+//! Joint resistance D(θ, θ̇), the paper's eq. (2) (form and values: docs/model.md §2).
 //! D sits on the left of eq. (1): the torque it applies to the joints is −D.
 
 use crate::fastexp;

@@ -1,5 +1,5 @@
 //! A push: a horizontal force pulse at the hip joint (issue 7), for push-recovery maps.
-//! F_x(t) = force_x_n for start_s ≤ t < start_s + duration_s, else 0 (forward positive, MODEL.md
+//! F_x(t) = force_x_n for start_s ≤ t < start_s + duration_s, else 0 (forward positive, docs/model.md
 //! conventions); applied as the generalised torques Jᵀ F of the hip point, like the chair's Φ.
 
 use serde::{Deserialize, Serialize};

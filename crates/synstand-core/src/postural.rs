@@ -1,4 +1,4 @@
-//! Delayed PID postural control, PAPER.md eqs. (13)–(14):
+//! Delayed PID postural control, the paper's eqs. (13)–(14):
 //!   T_p = clip(K_P Δq + K_I ∫Δq dt + K_D Δq̇, τ_min, τ_max),  Δx(t) = x̂(t − λ) − x(t − λ).
 //! The delayed errors come from the stored history of accepted steps, linearly interpolated
 //! at t − λ (exact at the RK4 stage times when λ is a multiple of the step); before the

@@ -1,4 +1,4 @@
-//! The reference joint trajectory θ̂(t), θ̂̇(t) tracked by postural control (PAPER.md eq. 14).
+//! The reference joint trajectory θ̂(t), θ̂̇(t) tracked by postural control (the paper's eq. 14).
 
 use crate::model::Reference;
 use crate::skeletal::Vec4;

@@ -67,7 +67,7 @@ pub struct SimResult {
 }
 
 /// Ground reaction on the fixed feet (what a force plate under them reads): the ankle
-/// constraint force (the Lagrange multiplier of PAPER.md §2, from Newton's law for the
+/// constraint force (the Lagrange multiplier of docs/model.md §2, from Newton's law for the
 /// chain: F_ankle = Σ m_i p̈_i − F_chair + M g ŷ) plus the feet's weight.
 pub fn floor_force(e: &Engine, o: &Outputs) -> Vec2 {
     let g = e.model.body.gravity_mps2;

@@ -1,7 +1,7 @@
-//! Skeletal model, PAPER.md eq. (1): I(θ) θ̈ + h(θ, θ̇) + g(θ) = τ for the 4-segment planar
+//! Skeletal model, the paper's eq. (1): I(θ) θ̈ + h(θ, θ̇) + g(θ) = τ for the 4-segment planar
 //! chain (shank, thigh, pelvis, HAT) on fixed feet; kinematics of joints and CoM.
 //!
-//! Derivation (Lagrange, absolute angles φ = A θ, MODEL.md conventions): segment a's CoM is
+//! Derivation (Lagrange, absolute angles φ = A θ, docs/model.md conventions): segment a's CoM is
 //! p_i = ankle + Σ_a ℓ_ia u(φ_a), u(φ) = (sin φ, cos φ), with ℓ_ia = L_a (a < i), d_i (a = i),
 //! 0 (a > i). Then with G_ab = Σ_i m_i ℓ_ia ℓ_ib and s_a = Σ_i m_i ℓ_ia:
 //!   M_φ,ab = G_ab cos(φ_a − φ_b) + δ_ab I_a,

@@ -1,8 +1,8 @@
 //! Predictive stance control: how a body with a 100 ms nervous delay stands still (issue 7).
 //!
 //! The paper's delayed PID (eqs. 13–14) cannot hold this body upright at any gain: its fastest
-//! unstable mode (knee buckling, ≈ 14.7 s⁻¹) breaks the delayed-PD bound aλ < √2 (MODEL.md,
-//! "second prototype round"). Humans stand with 100–200 ms delays by acting on the state
+//! unstable mode (knee buckling, ≈ 14.7 s⁻¹) breaks the delayed-PD bound aλ < √2 (docs/model.md
+//! §10). Humans stand with 100–200 ms delays by acting on the state
 //! *predicted* over the delay from the delayed measurement and a copy of their own motor
 //! commands (Kuo 1995; van der Kooij, Jacobs, Koopman & Grootenboer 1999; Gawthrop, Loram &
 //! Lakie 2009–2011, predictive control of stance), with tonic muscle activity carrying the

@@ -1,4 +1,4 @@
-//! Muscle synergies, PAPER.md eqs. (9)–(12) and (16): m(t) = Σ_j α_j w_j c_j(t − δ_j),
+//! Muscle synergies, the paper's eqs. (9)–(12) and (16): m(t) = Σ_j α_j w_j c_j(t − δ_j),
 //! with trapezoid (§5 step 4) or sampled temporal patterns c_j.
 
 use crate::model::{SampledPattern, Synergy, TemporalPattern, Trapezoid, N_MUSCLES};

@@ -111,7 +111,7 @@ def generate_cmd(
         f"{s['W'].shape[1]} synergies of model '{model.name}'"
     )
     t = Table(
-        title="the model's reference motion (all trials are built on it) vs MODEL.md's literature ranges"
+        title="the model's reference motion (all trials are built on it) vs docs/model.md's literature ranges"
     )
     for c in ("quantity", "value", "range", ""):
         t.add_column(c)

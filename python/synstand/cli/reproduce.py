@@ -67,7 +67,7 @@ def reproduce_cmd(
             model_path=model_path,
             progress=cb,
         )
-    t = Table(title="the paper's claims (PAPER.md §9), recomputed by this run", show_lines=True)
+    t = Table(title="the paper's claims (docs/model.md §9), recomputed by this run", show_lines=True)
     for c in ("claim", "paper", "extracted synergies", "holds", "nominal synergies", "holds"):
         t.add_column(c, overflow="fold")
     colour = {"yes": "green", "no": "red", "n/a": "dim"}

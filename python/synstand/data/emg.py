@@ -1,4 +1,4 @@
-"""EMG chain (PAPER.md §7, MODEL.md "EMG and synergy practice"), scipy.signal.
+"""EMG chain (docs/model.md §7, docs/model.md §5), scipy.signal.
 
 raw EMG → spike removal (Hampel filter: a sample more than 8 scaled MADs from the median of its
 21-sample neighbourhood is replaced by that median: isolated electrical spikes; on Gaussian EMG it

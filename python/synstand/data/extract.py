@@ -1,4 +1,4 @@
-"""Synergy extraction (PAPER.md §5 steps 1–4): `extract` runs NMF for each N, the choice of N,
+"""Synergy extraction (docs/model.md §5 steps 1–4): `extract` runs NMF for each N, the choice of N,
 the shared W and the trapezoid fits on (trials, muscles, samples); `from_trials` is the whole
 pipeline from C3D trial files (EMG, kinematics, inverse dynamics, eq. (15), then `extract`), and
 `write_extraction` its synergy model file with provenance. The top of the data layer.

@@ -1,4 +1,4 @@
-"""Inverse dynamics and the activation optimisation of eq. (15) (PAPER.md §5 steps 1–2), plus
+"""Inverse dynamics and the activation optimisation of eq. (15) (docs/model.md §5 steps 1–2), plus
 `prepare`: trials → aligned kinematics, EMG targets, joint torques and activations on one grid.
 
 Eq. (15), per frame:  min Σ_i w_i (m_i − m̂_i)²  s.t.  B m + τ_PE = τ_needed − τ_extra,  0 ≤ m ≤ 1,
@@ -105,7 +105,7 @@ JOINTS = ("ankle", "knee", "hip", "trunk")
 
 def closed_loop_torque(model: Model, t: Any, q: Any, qd: Any) -> np.ndarray:
     """Torque (T, 4) the model's closed loop adds when the body follows (q, q̇) exactly, to be
-    counted as τ_extra when synergies are derived for the closed-loop model (issue 2, MODEL.md):
+    counted as τ_extra when synergies are derived for the closed-loop model (issue 2, docs/model.md):
 
     - intrinsic impedance, form `own_posture`: τ = −K (θ − θ_slow) − B θ̇, with θ_slow the posture
       low-passed with time constant T (θ̇_slow = (θ − θ_slow)/T, started at θ(t0), integrated exactly

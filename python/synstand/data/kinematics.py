@@ -1,11 +1,11 @@
-"""Kinematics of a trial: marker filtering, joint angles (MODEL.md conventions), derivatives,
+"""Kinematics of a trial: marker filtering, joint angles (docs/model.md conventions), derivatives,
 seat-off detection and alignment on seat-off.
 
-- Markers: 2nd-order Butterworth low-pass 10 Hz, zero lag (PAPER.md §7).
+- Markers: 2nd-order Butterworth low-pass 10 Hz, zero lag (docs/model.md §7).
 - Joint angles from the segment directions: φ = atan2(Δx, Δy) from the vertical, positive tilted
   forward; shank ankle→knee, thigh knee→hip, pelvis hip→lumbar, HAT lumbar→shoulder (or head);
   θ1 = φ_shank, θ2 = φ_shank − φ_thigh, θ3 = φ_pelvis − φ_thigh, θ4 = φ_HAT − φ_pelvis
-  (MODEL.md: φ_thigh = θ1 − θ2, φ_pelvis = θ1 − θ2 + θ3, φ_HAT = φ_pelvis + θ4).
+  (docs/model.md: φ_thigh = θ1 − θ2, φ_pelvis = θ1 − θ2 + θ3, φ_HAT = φ_pelvis + θ4).
   The pelvis and HAT markers must lie on the model's segment lines (the reference subject's do;
   a lab's marker set needs its own offsets — `angle_offsets_rad`).
 - Derivatives: a cubic spline through the filtered angles, differentiated analytically and

@@ -1,12 +1,12 @@
-"""Non-negative matrix factorisation and the choice of N (PAPER.md §5 step 3, MODEL.md "EMG and
-synergy practice"). Imports nothing from the package.
+"""Non-negative matrix factorisation and the choice of N (docs/model.md §5, step 3 and
+"EMG and synergy practice"). Imports nothing from the package.
 
 - `nmf`: M ≈ W C (batched numpy HALS, or scikit-learn's coordinate descent), best of several
   seeded restarts. **W columns are normalised to unit maximum** (the strongest muscle of each
   synergy has weight 1; C carries the activation scale), so a synergy file's weights are in
   [0, 1] and a trapezoid amplitude is the activation of that synergy's strongest muscle.
 - `r2`: the coefficient of determination as uncentred VAF, R² = 1 − ‖M − WC‖² / ‖M‖².
-- `choose_n`: the paper's choice of N (MODEL.md): NMF per trial for N = 1…8; the smallest N whose
+- `choose_n`: the paper's choice of N (docs/model.md): NMF per trial for N = 1…8; the smallest N whose
   mean R² ≥ 0.95 and whose step to N + 1 is either not significant (one-way ANOVA of the per-trial
   R² across N, then post-hoc paired t-tests between neighbouring N with Holm's correction over the
   neighbour pairs, α = 0.05) or smaller than ΔR² = 0.01. The common rule (smallest N with mean
@@ -217,7 +217,7 @@ def nmf(
 class NChoice:
     """`choose_n`'s result: the paper's N, the common rule's, and the statistics behind them."""
 
-    n: int  # the paper's rule (MODEL.md)
+    n: int  # the paper's rule (docs/model.md)
     n_vaf90: int  # the common rule: smallest N with mean VAF ≥ 0.90
     mean_r2: dict[int, float]
     anova_f: float
@@ -244,7 +244,7 @@ def _holm(p: Sequence[float] | np.ndarray) -> list[float]:
 
 
 def choose_n(r2_by_n: Mapping[int, Sequence[float] | np.ndarray]) -> NChoice:
-    """Choose N from per-trial R² (N → one value per trial), MODEL.md's rule; see the module doc."""
+    """Choose N from per-trial R² (N → one value per trial), docs/model.md's rule; see the module doc."""
     from scipy import stats
 
     ns = sorted(r2_by_n)

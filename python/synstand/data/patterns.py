@@ -1,4 +1,4 @@
-"""Trapezoid temporal patterns (PAPER.md §5 step 4, eq. (16)): the wave, its main burst and the
+"""Trapezoid temporal patterns (docs/model.md §5 step 4, eq. (16)): the wave, its main burst and the
 bounded least-squares fit of one pattern. Imports nothing from the package."""
 
 from __future__ import annotations

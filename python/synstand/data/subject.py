@@ -185,7 +185,7 @@ def constructed_synergies(n: int, t_seat_off_s: float) -> tuple[np.ndarray, list
 
 
 def shape_report(model: Model) -> dict[str, float]:
-    """The reference motion's shape against MODEL.md's literature ranges (read at run time).
+    """The reference motion's shape against docs/model.md's literature ranges (read at run time).
 
     Moments per leg are half the model's lumped ankle/knee/hip torques (needed, with the chair),
     divided by the body mass (the segments' plus the fixed feet)."""
@@ -218,7 +218,7 @@ def shape_report(model: Model) -> dict[str, float]:
     }
 
 
-#: MODEL.md "The reference subject's motion": literature ranges for `shape_report`'s numbers.
+#: docs/model.md §5: literature ranges for `shape_report`'s numbers.
 SHAPE_RANGES = {
     "movement_s": (1.7, 2.3),
     "seat_off_pct_of_movement": (35.0, 45.0),

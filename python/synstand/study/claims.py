@@ -1,4 +1,4 @@
-"""The claim table of `synstand reproduce`: one row per claim of PAPER.md §9, a cell per synergy
+"""The claim table of `synstand reproduce`: one row per claim of docs/model.md §9, a cell per synergy
 set, every cell computed from the run's results (`results.json`)."""
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def _fig8_cells(s: Mapping[str, Any], eta: float) -> dict[str, dict[str, Any]]:
 
 
 def claims(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """The claim table: a row per claim of PAPER.md §9, a cell per synergy set, all from `summary`."""
+    """The claim table: a row per claim of docs/model.md §9, a cell per synergy set, all from `summary`."""
     e = summary["extraction"]
     eta = summary["height_threshold_m"]
     bw = summary["body_weight_n"]

@@ -39,7 +39,7 @@ def spec_path(spec: str | Path, out_dir: str | Path) -> Path:
     return copy
 
 
-#: Run length when the spec gives no `sweep.duration_s` (PAPER.md Fig. 8 spans 0–3 s).
+#: Run length when the spec gives no `sweep.duration_s` (the paper's Fig. 8 spans 0–3 s).
 DEFAULT_DURATION_S = 3.0
 RECORDING = "paper_fig8.rrd"
 

@@ -11,7 +11,7 @@ from synstand.sweep.maps import PAPER_VALUES
 
 #: The paper's Fig. 8 onset shifts of synergy 3, s.
 D3_S = PAPER_VALUES
-#: The paper's synergy roles (PAPER.md §9): the muscles that dominate each synergy.
+#: The paper's synergy roles (docs/model.md §9): the muscles that dominate each synergy.
 PAPER_ROLES: dict[int, tuple[str, ...]] = {1: ("RA",), 2: ("TA",), 3: ("VAS", "ES"), 4: ("SOL",)}
 #: A role muscle "dominates" a synergy when its weight is at least this share of the synergy's largest.
 ROLE_WEIGHT_MIN = 0.5
@@ -19,7 +19,7 @@ ROLE_WEIGHT_MIN = 0.5
 ANGLE_RMS_MAX_DEG = 5.0
 FORCE_RMS_MAX_BW = 0.10
 FEEDBACK_SHARE_MAX = 0.5
-#: The paper's window of "more trunk inclination" at δ3 = +50 ms (PAPER.md §9), s.
+#: The paper's window of "more trunk inclination" at δ3 = +50 ms (docs/model.md §9), s.
 TRUNK_WINDOW_S = (1.0, 1.2)
 DURATION_S = 3.0
 SETS = ("extracted", "nominal")

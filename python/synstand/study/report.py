@@ -20,7 +20,7 @@ def _md_escape(s: str) -> str:
 def claims_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The claim table as Markdown."""
     head = (
-        "| claim (PAPER.md §9) | paper | synstand: extracted synergies | holds | synstand: "
+        "| claim (docs/model.md §9) | paper | synstand: extracted synergies | holds | synstand: "
         "nominal synergies | holds | our criterion |\n"
         "|---|---|---|---|---|---|---|\n"
     )

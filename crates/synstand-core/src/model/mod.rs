@@ -1,4 +1,4 @@
-//! `Model`: the immutable parameters of the sit-to-stand model (PAPER.md §2–4, MODEL.md).
+//! `Model`: the immutable parameters of the sit-to-stand model (docs/model.md §2–4, docs/model.md).
 //!
 //! The parameters come from one TOML file (`models/default.toml` is the default); each value
 //! carries its source there. Every numeric parameter has a dotted path

@@ -9,12 +9,12 @@ pub use crate::stance::Stance;
 
 pub const N_JOINTS: usize = 4;
 pub const N_MUSCLES: usize = 12;
-/// Joint names (MODEL.md): relative angles, flexion (dorsiflexion) positive.
+/// Joint names (docs/model.md): relative angles, flexion (dorsiflexion) positive.
 pub const JOINT_NAMES: [&str; N_JOINTS] = ["ankle", "knee", "hip", "trunk"];
 pub const SEGMENT_NAMES: [&str; N_JOINTS] = ["shank", "thigh", "pelvis", "hat"];
 /// Points returned by the kinematics, distal to proximal.
 pub const POINT_NAMES: [&str; 5] = ["ankle", "knee", "hip", "lumbar", "head_top"];
-/// The paper's 12 muscles (PAPER.md §3), in this fixed order everywhere.
+/// The paper's 12 muscles (docs/model.md §3), in this fixed order everywhere.
 pub const MUSCLE_NAMES: [&str; N_MUSCLES] = ["TA", "SOL", "GAS", "RF", "VAS", "BFL", "BFS", "GMA", "IL", "RA", "ES", "LD"];
 /// Most synergies a model may hold (one per muscle).
 pub const MAX_SYNERGIES: usize = N_MUSCLES;
@@ -94,23 +94,23 @@ pub struct Muscle {
     pub f_max_n: f64,
     pub l_opt_m: f64,
     pub l_slack_m: f64,
-    /// Constant moment arms, + for flexors (dorsiflexors), − for extensors (MODEL.md).
+    /// Constant moment arms, + for flexors (dorsiflexors), − for extensors (docs/model.md).
     #[serde(default)]
     pub moment_arm_m: PerJoint,
 }
 
 impl Muscle {
-    /// Whole muscle–tendon length at the reference posture (MODEL.md: l_ref = l_opt + l_slack).
+    /// Whole muscle–tendon length at the reference posture (docs/model.md: l_ref = l_opt + l_slack).
     pub fn l_ref_m(&self) -> f64 {
         self.l_opt_m + self.l_slack_m
     }
 }
 
-/// Passive elastic branch of the muscle law, PAPER.md eq. (8).
+/// Passive elastic branch of the muscle law, the paper's eq. (8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PassiveLaw {
-    /// F_PE = F_max (e^{10(l̃−1)} − 1)/e^5 on [1, 1.5], held beyond: continuous (MODEL.md).
+    /// F_PE = F_max (e^{10(l̃−1)} − 1)/e^5 on [1, 1.5], held beyond: continuous (docs/model.md).
     Continuous,
     /// The scan's literal form: F_max e^{10(l̃−1)}/e^5 on [1, 1.5], F_max beyond (jumps at 1 and 1.5).
     PaperScan,
@@ -120,7 +120,7 @@ pub enum PassiveLaw {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum VelocityReference {
-    /// L = l_ref = l_opt + l_slack, the whole unit (MODEL.md's first choice, like the length).
+    /// L = l_ref = l_opt + l_slack, the whole unit (docs/model.md's first choice, like the length).
     #[default]
     Unit,
     /// L = l_opt: the fibres' maximum shortening velocity ≈ 10 l_opt/s (Hill 1938; Zajac 1989).
@@ -149,7 +149,7 @@ pub struct MuscleLaw {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Resistance {
-    /// D_k = k [e^{a(θ − θ_hi)} − e^{a(θ_lo − θ)}] + b θ̇ (ankle, knee, hip), PAPER.md eq. (2).
+    /// D_k = k [e^{a(θ − θ_hi)} − e^{a(θ_lo − θ)}] + b θ̇ (ankle, knee, hip), the paper's eq. (2).
     pub limit_stiffness_nm: f64,
     pub limit_exponent_per_rad: f64,
     pub range_lo_rad: PerJoint,
@@ -176,7 +176,7 @@ pub struct Chair {
 #[serde(deny_unknown_fields)]
 pub struct Postural {
     pub enabled: bool,
-    /// Nervous delay λ, PAPER.md eq. (14): 0 or at least one integration step.
+    /// Nervous delay λ, the paper's eq. (14): 0 or at least one integration step.
     pub delay_s: f64,
     pub kp_nm_per_rad: PerJoint,
     pub ki_nm_per_rad_s: PerJoint,
@@ -189,7 +189,7 @@ pub struct Postural {
     pub anti_windup: bool,
 }
 
-/// The delay-free intrinsic muscle impedance (our addition, MODEL.md findings).
+/// The delay-free intrinsic muscle impedance (our addition, docs/model.md §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ImpedanceForm {
@@ -212,7 +212,7 @@ pub struct Impedance {
     pub posture_time_constant_s: f64,
 }
 
-/// Trapezoid temporal pattern c_j(t), PAPER.md §5 step 4 and eq. (16).
+/// Trapezoid temporal pattern c_j(t), docs/model.md §5 step 4 and eq. (16).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Trapezoid {
@@ -275,7 +275,7 @@ pub enum LiftOff {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ComBody {
-    /// The four simulated segments (MODEL.md default).
+    /// The four simulated segments (docs/model.md default).
     MovingSegments,
     /// The four segments plus the fixed feet.
     WholeBody,
@@ -284,13 +284,13 @@ pub enum ComBody {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutcomeCriteria {
-    /// Feet support area (x, relative to the world origin at the ankle), PAPER.md §8.
+    /// Feet support area (x, relative to the world origin at the ankle), docs/model.md §8.
     pub support_x_min_m: f64,
     pub support_x_max_m: f64,
     /// Height threshold η.
     pub height_threshold_m: f64,
     pub com: ComBody,
-    /// momentum if x_CoM at lift-off < this, else stabilisation (MODEL.md).
+    /// momentum if x_CoM at lift-off < this, else stabilisation (docs/model.md).
     pub strategy_threshold_x_m: f64,
     pub lift_off: LiftOff,
     pub hip_clearance_m: f64,
@@ -313,7 +313,7 @@ fn yes() -> bool {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Simulation {
-    /// RK4 step, PAPER.md §5 (1 ms).
+    /// RK4 step, docs/model.md §5 (1 ms).
     pub dt_s: f64,
     pub duration_s: f64,
 }

@@ -1,4 +1,4 @@
-//! Chair reaction Φ at the hip (PAPER.md eq. 1, §8; MODEL.md "Chair"): zero above H and
+//! Chair reaction Φ at the hip (the paper's eq. 1, §8; docs/model.md §2): zero above H and
 //! outside the seat span; spring/damper; horizontal damping limited by friction; J^T F torques.
 
 use crate::common;

@@ -1,4 +1,4 @@
-//! RK4 (PAPER.md §5) on its own, the floor reaction as the constraint force, determinism.
+//! RK4 (docs/model.md §5) on its own, the floor reaction as the constraint force, determinism.
 
 use crate::common;
 

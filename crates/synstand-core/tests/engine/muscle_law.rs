@@ -1,4 +1,4 @@
-//! Muscle law, PAPER.md eqs. (3)–(8) (MODEL.md "Muscles"): limits, symmetry, continuity.
+//! Muscle law, the paper's eqs. (3)–(8) (docs/model.md §3): limits, symmetry, continuity.
 
 use crate::common;
 
@@ -38,7 +38,7 @@ fn force_velocity_limits_and_monotone() {
         assert!((0.0..=2.0).contains(&f));
         prev = f;
     }
-    // PAPER.md note: f_v(−1) = 1 − tanh(1) ≈ 0.24 (the 10 l_opt is only a scale).
+    // docs/model.md §3: f_v(−1) = 1 − tanh(1) ≈ 0.24 (the 10 l_opt is only a scale).
     assert!((force_velocity(-1.0) - (1.0 - 1.0f64.tanh())).abs() < 1e-15);
 }
 

@@ -1,4 +1,4 @@
-//! Outcome labels on constructed trajectories (MODEL.md "Success criteria", in its order):
+//! Outcome labels on constructed trajectories (docs/model.md §6, in its order):
 //! samples fed to `outcome::Tracker` by hand, so every label, strategy and the stays_up /
 //! later-fall report can be produced on purpose.
 
@@ -15,7 +15,7 @@ const DT: f64 = 1e-3;
 fn criteria() -> (OutcomeCriteria, f64) {
     let m = Model::default();
     let mut c = m.outcome;
-    // The numbers below are relative to these (MODEL.md / PAPER.md values).
+    // The numbers below are relative to these (docs/model.md / the paper's values).
     c.support_x_min_m = -0.10;
     c.support_x_max_m = 0.20;
     c.height_threshold_m = 1.0;
@@ -264,7 +264,7 @@ fn early_stop_ends_a_settled_run() {
 
 #[test]
 fn an_exit_that_recovers_is_a_success_and_not_settled() {
-    // MODEL.md (Fig. 8 prototype, −100 ms): after seat-off the CoM dips 9 mm behind the feet
+    // docs/model.md (Fig. 8 prototype, −100 ms): after seat-off the CoM dips 9 mm behind the feet
     // for 47 ms, then recovers over them and reaches η: by the paper's criterion a success.
     let (c, h) = criteria();
     let knots = [(0.0, -0.34, 0.68), (1.0, -0.09, 0.75), (1.05, -0.109, 0.8), (1.1, -0.05, 0.85), (1.7, 0.0, 1.03), (2.5, 0.0, 1.03)];

@@ -1,4 +1,4 @@
-//! Delayed PID postural control, PAPER.md eqs. (13)–(14): the controller acts exactly λ
+//! Delayed PID postural control, the paper's eqs. (13)–(14): the controller acts exactly λ
 //! after a step in the error — on the delay line at RK4 stage times, and end to end in a
 //! simulation with λ = 0.1 s and a step in the reference.
 

@@ -1,7 +1,7 @@
 //! The skeletal model of eq. (1) checked against an independent Lagrangian: kinetic energy
 //! summed over the segments (CoM velocity from finite differences of the CoM positions built
 //! here from the segment table, plus I_a φ̇_a²), h from d/dt(∂T/∂θ̇) − ∂T/∂θ, g = ∂V/∂θ; the
-//! CoM, its Jacobian and the momentum rate; MODEL.md's reference points.
+//! CoM, its Jacobian and the momentum rate; docs/model.md's reference points.
 
 use crate::common;
 
@@ -176,7 +176,7 @@ fn whole_body_com_option_adds_the_fixed_feet() {
         let expect = (moving * mm + feet * mf) / (mm + mf);
         assert!((criteria_com(&e, moving) - expect).norm() < 1e-14);
     }
-    // MODEL.md: standing, the whole-body CoM ≈ 1.009 m (1.037 m for the moving segments).
+    // docs/model.md: standing, the whole-body CoM ≈ 1.009 m (1.037 m for the moving segments).
     let standing = criteria_com(&e, e.chain.kinematics(&Vec4::zeros(), &Vec4::zeros()).com);
     assert!((standing.y - 1.009).abs() < 2e-3, "{standing:?}");
     let e2 = Engine::new(Model::default());

@@ -1,4 +1,4 @@
-//! Static equilibrium (issue 2, item 8): the seated posture on the chair (MODEL.md "Chair":
+//! Static equilibrium (issue 2, item 8): the seated posture on the chair (docs/model.md §2:
 //! ≈ 604 N on a seat compressed ≈ 0.060 m, hip at ≈ 0.495 m) and standing postures, whose
 //! gravity torques must match the analytic moments m g Δx of the segments above each joint.
 
@@ -9,7 +9,7 @@ use synstand_core::model::Model;
 use synstand_core::skeletal::{Vec2, Vec4};
 use synstand_core::Engine;
 
-/// MODEL.md's seated posture: shank vertical, thigh horizontal-ish, trunk upright.
+/// docs/model.md's seated posture: shank vertical, thigh horizontal-ish, trunk upright.
 const SEATED: [f64; 4] = [0.0, 1.607, 1.607, 0.0];
 
 /// Segment CoMs and joint points computed here from the segment table (not the engine).
@@ -87,7 +87,7 @@ fn seated_posture_is_in_equilibrium_on_the_chair() {
     let com = e.chain.kinematics(&q, &Vec4::zeros()).com;
     let mg = m.total_mass_kg() * m.body.gravity_mps2;
     println!("seated: hip {hip:?}, com {com:?}, chair {:?}, torque {:?}, floor {:?}", f.force_chair, f.torque, f.force_floor);
-    // MODEL.md: seated CoM ≈ (−0.339, 0.685) m, hip ≈ 0.495 m, seat compressed ≈ 0.060 m, ≈ 604 N.
+    // docs/model.md: seated CoM ≈ (−0.339, 0.685) m, hip ≈ 0.495 m, seat compressed ≈ 0.060 m, ≈ 604 N.
     assert!((com.x + 0.339).abs() < 1e-3 && (com.y - 0.685).abs() < 1e-3, "{com:?}");
     assert!((hip.y - 0.495).abs() < 1e-3, "hip {hip:?}");
     assert!((m.chair.height_m - hip.y - 0.060).abs() < 1e-3);
@@ -106,7 +106,7 @@ fn seated_posture_is_in_equilibrium_on_the_chair() {
 
 #[test]
 fn seated_passive_torques_are_moderate() {
-    // MODEL.md: with whole-unit normalisation the passive muscle torques at the seated
+    // docs/model.md: with whole-unit normalisation the passive muscle torques at the seated
     // posture stay at a few tens of N·m (not the ≈ 250 N·m of fibre-length normalisation).
     let e = Engine::new(Model::default());
     let q = Vec4::from(SEATED);
