@@ -1,6 +1,6 @@
 """`synstand sweep` / `synstand map` from the command line: bad specs give one clear line
 naming the key and a non-zero exit, never a traceback; a different spec into the same
-directory is refused; map writes a picture and tables."""
+directory is refused; map writes a picture and a short summary (tables with --table)."""
 
 from __future__ import annotations
 
@@ -183,15 +183,21 @@ def test_map_draws_a_slice_and_prints_tables(tmp_path: Path) -> None:
     out = tmp_path / "o"
     assert cli("sweep", str(spec), "--out", str(out), "--threads", "2").returncode == 0
     png = tmp_path / "map.png"
-    p = cli(
-        "map", str(out), "--x", "synergy.3.onset_shift_s", "--y", "synergy.1.onset_shift_s", "--out", str(png)
-    )
+    xy = ("--x", "synergy.3.onset_shift_s", "--y", "synergy.1.onset_shift_s")
+    p = cli("map", str(out), *xy, "--out", str(png))
     assert p.returncode == 0, p.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # The third axis is fixed at its nominal value (1.0), and the paper's five points lie in the slice.
     assert "fixed: synergy.2.amplitude_scale = 1" in p.stdout
-    assert "share_stood_up" in p.stdout and "strategy boundaries" in p.stdout
     assert "δ3 -100 ms" in p.stdout and "δ3 100 ms" in p.stdout
+    # A short summary by default (10 cells: their classes, who stays up), the tables on request.
+    lines = p.stdout.strip().splitlines()
+    assert len(lines) <= 10, p.stdout
+    assert "10 cells from 10 points" in p.stdout and "stays up:" in p.stdout and "outcome: " in p.stdout
+    assert "share_stood_up" not in p.stdout
+    p = cli("map", str(out), *xy, "--out", str(png), "--table")
+    assert p.returncode == 0, p.stderr
+    assert "share_stood_up" in p.stdout and "strategy boundaries" in p.stdout
     # Aggregated, faceted.
     p = cli(
         "map",

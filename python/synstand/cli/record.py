@@ -6,13 +6,16 @@ prints them as one line and exits non-zero.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -253,21 +256,66 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+#: What to install when the headless viewer finds no graphics driver (one line, Debian/Ubuntu).
+NO_GPU_HINT = (
+    "the Rerun viewer found no usable GPU/Vulkan driver: install one, e.g. "
+    "`apt-get install mesa-vulkan-drivers` (Mesa's software renderer, no GPU or display needed)"
+)
+#: Viewer log lines that mean "no graphics adapter / render context".
+_NO_GPU_MARKERS = ("render context", "graphics adapter", "no adapter", "vulkan", "wgpu")
+
+
+@contextlib.contextmanager
+def _child_output_to(log: Path) -> Iterator[None]:
+    """Point this process's stdout and stderr (file descriptors 1, 2) at `log` while a child is
+    spawned, so the child writes its log lines, warnings (e.g. XDG_RUNTIME_DIR) and any Rust
+    backtrace there instead of the terminal; restored afterwards."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(log, "ab") as f:
+        os.dup2(f.fileno(), 1)
+        os.dup2(f.fileno(), 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(saved[0])
+        os.close(saved[1])
+
+
+def _viewer_failure(log: Path, e: BaseException) -> click.ClickException:
+    """One line for a failed headless viewer: what to install if it found no graphics driver,
+    else the first line of the error; the viewer's own log is named, not printed."""
+    text = log.read_text(errors="replace").lower() if log.is_file() else ""
+    if any(m in text for m in _NO_GPU_MARKERS) and "panicked" in text:
+        return click.ClickException(f"cannot take a screenshot: {NO_GPU_HINT} (viewer log: {log})")
+    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return click.ClickException(f"cannot take a screenshot: {first} (viewer log: {log})")
+
+
 def screenshot(rrd: Path, png: Path, time_s: float | None, settle_s: float = 2.0) -> None:
     """Open `rrd` in a headless viewer (needs a Vulkan adapter, e.g. Mesa lavapipe), set the time
-    cursor to `time_s` on `sim_time`, paused, and save the whole viewer as PNG."""
+    cursor to `time_s` on `sim_time`, paused, and save the whole viewer as PNG. The viewer's output
+    goes to a log file; a failure is one line (`NO_GPU_HINT` when there is no graphics driver)."""
     from rerun.experimental import ViewerClient  # the viewer API: only where a screenshot is taken
 
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
+    log = Path(tempfile.mkdtemp(prefix="synstand-viewer-")) / "viewer.log"
     try:
-        client = ViewerClient.spawn(
-            headless=True, port=_free_port(), hide_welcome_screen=True, executable_path=_viewer_executable()
-        )
+        with _child_output_to(log):
+            client = ViewerClient.spawn(
+                headless=True,
+                port=_free_port(),
+                hide_welcome_screen=True,
+                executable_path=_viewer_executable(),
+            )
+    except click.ClickException:
+        raise
     except Exception as e:  # no graphics adapter, missing binary, …
-        raise click.ClickException(
-            f"cannot start a headless Rerun viewer: {str(e).splitlines()[0] if str(e) else e}"
-        )
+        raise _viewer_failure(log, e) from None
     try:
         client.open(str(Path(rrd).resolve()))
         deadline = time.monotonic() + 60
@@ -282,8 +330,11 @@ def screenshot(rrd: Path, png: Path, time_s: float | None, settle_s: float = 2.0
             client.set_time(play_state="paused")
         time.sleep(settle_s)
         png.write_bytes(client.take_screenshot())
+    except Exception as e:  # the viewer died (e.g. no render context) or the connection broke
+        raise _viewer_failure(log, e) from None
     finally:
-        client.quit()
+        with contextlib.suppress(Exception):
+            client.quit()
 
 
 @click.command("view")

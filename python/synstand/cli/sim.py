@@ -103,8 +103,8 @@ def register(group: click.Group) -> None:
         console = Console(width=max(Console().width, 160))
         console.print(table)
         console.print(
-            "paper (Fig. 8): −100 ms fails to lift; −50 … +100 ms stand; −50 ms momentum, +50 "
-            "ms stabilisation"
+            "paper (Fig. 8): at −100 ms the CoM never reaches η (a failure); −50 … +100 ms stand; "
+            "−50 ms momentum, +50 ms stabilisation"
         )
         console.print(f"trajectories: {out}/fig8_*.parquet; summary: {out / 'fig8_summary.parquet'}")
         if rrd:

@@ -22,8 +22,9 @@ from rich.text import Text
 
 from synstand import _core, sweep
 from synstand.errors import SynstandError
+from synstand.model import Model
 from synstand.sweep import maps
-from synstand.viz import figures
+from synstand.viz import figures, style
 
 
 def _fmt_s(s: float) -> str:
@@ -213,6 +214,11 @@ def _parse_fix(values: tuple[str, ...]) -> dict[str, float]:
     default=None,
     help="PNG file (default DIR/map_<x>_<y>.png).",
 )
+@click.option(
+    "--table",
+    is_flag=True,
+    help="Also print the tables: outcome shares per axis value and every boundary in the slice.",
+)
 def map_cmd(
     dir: Path,
     x: str,
@@ -222,8 +228,9 @@ def map_cmd(
     aggregate: bool,
     bins: int,
     out: Path | None,
+    table: bool,
 ) -> None:
-    """Strategy map of a 2-D slice of the sweep in DIR, with summary tables."""
+    """Strategy map of a 2-D slice of the sweep in DIR (PNG) and a short summary (--table: tables)."""
     info = sweep.info(dir)
     df = sweep.load(dir)
     nominal = sweep.nominal_values(dir)
@@ -235,16 +242,21 @@ def map_cmd(
     title = f"{info['name']}: {sl.n_points} points in the slice" + (
         "" if info["complete"] else f" (incomplete: {info['chunks_done']}/{info['n_chunks']} chunks)"
     )
-    figures.strategy_map(sl, out, title, paper)
-    with pl.Config(tbl_rows=200, tbl_cols=20, tbl_width_chars=160, fmt_str_lengths=40):
-        click.echo(f"slice: {sl.describe()}")
-        for a in [a for a in (x, y, facet) if a]:
-            click.echo(f"\nper value of {a} (over all {df.height} stored points):")
-            click.echo(maps.axis_table(df, a))
-        click.echo("\nstrategy boundaries in the slice (along x):")
-        click.echo(maps.boundaries(sl, "strategy"))
-        click.echo("\nlabel boundaries in the slice (along x):")
-        click.echo(maps.boundaries(sl, "label"))
+    figures.strategy_map(sl, out, title, paper, units=style.parameter_units(Model.default()))
+    click.echo(f"slice: {sl.describe()}")
+    for line in maps.summary_lines(sl):
+        click.echo(line)
+    if table:
+        with pl.Config(tbl_rows=200, tbl_cols=20, tbl_width_chars=160, fmt_str_lengths=40):
+            for a in [a for a in (x, y, facet) if a]:
+                click.echo(f"\nper value of {a} (over all {df.height} stored points):")
+                click.echo(maps.axis_table(df, a))
+            click.echo("\nstrategy boundaries in the slice (along x):")
+            click.echo(maps.boundaries(sl, "strategy"))
+            click.echo("\nlabel boundaries in the slice (along x):")
+            click.echo(maps.boundaries(sl, "label"))
+    else:
+        click.echo("(--table: outcome shares per axis value and every boundary)")
     if paper:
         click.echo(
             "\npaper's Fig. 8 points marked: " + "; ".join(f"({px:g}, {py:g}) {lab}" for px, py, lab in paper)

@@ -116,5 +116,7 @@ def run(
 
 
 def write_recording(fig8: Fig8) -> Path:
-    """Every run of `fig8` overlaid in OUT/paper_fig8.rrd (Rerun)."""
-    return record.write_runs(fig8.out / RECORDING, fig8.runs)
+    """Every run of `fig8` overlaid in OUT/paper_fig8.rrd (Rerun), in order of the shifted value:
+    the run colours are then those of the Fig. 8 figure (`synstand.viz.figures.run_hex_colours`)."""
+    order = sorted(range(len(fig8.runs)), key=lambda i: fig8.rows[i][fig8.key])
+    return record.write_runs(fig8.out / RECORDING, [fig8.runs[i] for i in order])

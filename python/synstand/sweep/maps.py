@@ -226,3 +226,32 @@ def boundaries(sl: Slice, column: str = "strategy") -> pl.DataFrame:
     if sl.facet:
         names["facet"] = sl.facet
     return out.rename(names)
+
+
+def summary_lines(sl: Slice) -> list[str]:
+    """A few lines on a slice: cells per outcome class (stood_up by strategy), how many successes
+    stay up, and how many label and strategy boundaries lie along x."""
+    c = sl.cells
+    pooled = bool(sl.aggregated or sl.binned)
+    lines = [
+        f"{c.height} cells from {sl.n_points} points" + (" (pooled: majority per cell)" if pooled else "")
+    ]
+    cls = c.select(
+        pl.when(pl.col("label") == "stood_up")
+        .then(pl.concat_str([pl.col("label"), pl.col("strategy")], separator="/"))
+        .otherwise(pl.col("label"))
+        .alias("class")
+    )["class"]
+    counts = cls.value_counts(sort=True)
+    lines.append("outcome: " + ", ".join(f"{k} {n}" for k, n in counts.iter_rows()))
+    up = c.filter(pl.col("label") == "stood_up")
+    if pooled:
+        up_share = float(c["share_stood_up"].to_numpy().mean())
+        stays_share = float(c["share_stays_up"].to_numpy().mean())
+        lines.append(f"share stood_up {up_share:.2f}, share staying up {stays_share:.2f} (mean over cells)")
+    else:
+        stays = int((up["share_stays_up"] >= 0.5).sum()) if up.height else 0
+        lines.append(f"stays up: {stays} of {up.height} stood_up cells")
+    n_label, n_strategy = boundaries(sl, "label").height, boundaries(sl, "strategy").height
+    lines.append(f"boundaries along x: {n_label} label, {n_strategy} strategy changes")
+    return lines

@@ -9,6 +9,7 @@ from typing import Any
 import rerun.blueprint as rrb
 
 from synstand import _core
+from synstand.viz.style import VIEW_BACKGROUND
 
 TIMELINE = "sim_time"
 JOINTS = tuple(_core.JOINT_NAMES)
@@ -28,35 +29,74 @@ def _body_view(contents: list[str], name: str) -> rrb.Spatial2DView:
         contents=contents,
         name=name,
         visual_bounds=rrb.VisualBounds2D(x_range=list(_BODY_X_RANGE), y_range=list(_BODY_Y_RANGE)),
+        background=[*VIEW_BACKGROUND, 255],
+    )
+
+
+#: At most this many series per time-series panel of a single run, so that every legend entry
+#: fits its panel (twelve activations in one panel showed seven, eight angles seven).
+MAX_LEGEND_ENTRIES = 6
+TORQUE_SOURCES = (
+    ("muscle", "muscle torque (N·m)"),
+    ("postural", "postural torque (N·m)"),
+    ("intrinsic", "short-range stiffness torque (N·m)"),
+    ("tone", "stance tone torque (N·m)"),
+    ("impedance", "impedance torque (N·m)"),
+)
+
+
+def single_run_panels(n_synergies: int) -> dict[str, list[tuple[str, list[str]]]]:
+    """The time-series panels of a single-run recording, by row of the layout: "angles",
+    "torques" (tabs), "activations", "synergies" → [(panel name, entity paths)]. Each panel
+    shows its entities with a legend of them all (at most `MAX_LEGEND_ENTRIES`)."""
+    half = [JOINTS[:2], JOINTS[2:]]
+    angles = [
+        (
+            f"{a} & {b} angles (rad), reference lighter",
+            [f"/joints/{kind}/{j}" for j in (a, b) for kind in ("angle", "reference")],
+        )
+        for a, b in half
+    ]
+    torques = [(title, [f"/joints/torque/{kind}/{j}" for j in JOINTS]) for kind, title in TORQUE_SOURCES]
+    torques.append(("CoM (m)", ["/com/x", "/com/y"]))
+    groups = (MUSCLES[: len(MUSCLES) // 2], MUSCLES[len(MUSCLES) // 2 :])
+    acts = [
+        (f"muscle activations ({g[0]} … {g[-1]})", [f"/muscles/activation/{m}" for m in g]) for g in groups
+    ]
+    syns = [
+        (f"synergy activations (N = {n_synergies})", [f"/synergies/{j}" for j in range(1, n_synergies + 1)])
+    ]
+    if n_synergies > MAX_LEGEND_ENTRIES:
+        k = (n_synergies + 1) // 2
+        syns = [
+            (f"synergy activations {lo}–{hi}", [f"/synergies/{j}" for j in range(lo, hi + 1)])
+            for lo, hi in ((1, k), (k + 1, n_synergies))
+        ]
+    return {"angles": angles, "torques": torques, "activations": acts, "synergies": syns}
+
+
+def _series_view(name: str, paths: list[str]) -> rrb.TimeSeriesView:
+    return rrb.TimeSeriesView(
+        name=name,
+        contents=[f"+ {p}" for p in paths],
+        plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True),
     )
 
 
 def blueprint_single(n_synergies: int) -> rrb.Blueprint:
     """Body view (and outcome) beside angles, torques, activations and synergies."""
-    angle = rrb.TimeSeriesView(
-        name="joint angles (rad), reference lighter",
-        contents=["+ /joints/angle/**", "+ /joints/reference/**"],
-    )
-    torques = rrb.Tabs(
-        rrb.TimeSeriesView(origin="/joints/torque/muscle", name="muscle torque (N·m)"),
-        rrb.TimeSeriesView(origin="/joints/torque/postural", name="postural torque (N·m)"),
-        rrb.TimeSeriesView(origin="/joints/torque/intrinsic", name="short-range stiffness torque (N·m)"),
-        rrb.TimeSeriesView(origin="/joints/torque/tone", name="stance tone torque (N·m)"),
-        rrb.TimeSeriesView(origin="/joints/torque/impedance", name="impedance torque (N·m)"),
-        rrb.TimeSeriesView(origin="/com", name="CoM (m)"),
-        active_tab=0,
-    )
+    panels = single_run_panels(n_synergies)
+
+    def row(key: str) -> Any:
+        return rrb.Horizontal(*[_series_view(n, p) for n, p in panels[key]])
+
+    torques = rrb.Tabs(*[_series_view(n, p) for n, p in panels["torques"]], active_tab=0)
     left = rrb.Vertical(
         _body_view(["+ /world/**"], "body"),
         rrb.TextDocumentView(origin="/outcome", name="outcome"),
         row_shares=[3, 1],
     )
-    right = rrb.Vertical(
-        angle,
-        torques,
-        rrb.TimeSeriesView(origin="/muscles/activation", name="muscle activations"),
-        rrb.TimeSeriesView(origin="/synergies", name=f"synergy activations (N = {n_synergies})"),
-    )
+    right = rrb.Vertical(row("angles"), torques, row("activations"), row("synergies"))
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[2, 3]),
         _time_panel(),
@@ -90,6 +130,7 @@ def blueprint_multi(
             contents=["+ /sweep/strategy_map/**"],
             name="strategy map (hover a point)",
             visual_bounds=rrb.VisualBounds2D(x_range=[-0.45, 1.2], y_range=[-1.25, 0.38]),
+            background=[*VIEW_BACKGROUND, 255],
         )
         left_views = [
             body,

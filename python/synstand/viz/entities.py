@@ -43,9 +43,11 @@ from synstand.viz.blueprints import TIMELINE
 from synstand.viz.style import (
     CHAIR_COLOUR,
     CHAIR_FORCE_COLOUR,
+    COM_COLOUR,
     FLOOR_COLOUR,
     FLOOR_FORCE_COLOUR,
     JOINT_COLOURS,
+    JOINT_MARKER_COLOUR,
     MUSCLE_COLOURS,
     RUN_COLOURS,
     SEGMENT_COLOURS,
@@ -53,6 +55,7 @@ from synstand.viz.style import (
     THRESHOLD_COLOUR,
     Rgb,
     fmt_value,
+    on_dark,
     shade,
 )
 
@@ -229,7 +232,10 @@ def log_run(
     )
 
     # ---- the moving body -------------------------------------------------------------------
-    seg_colours = [shade(tint, f) for f in (-0.35, -0.15, 0.1, 0.3)] if multi else list(SEGMENT_COLOURS)
+    # Everything on the dark body view keeps a 3:1 contrast with it (`style.on_dark`).
+    seg_colours = (
+        [on_dark(shade(tint, f)) for f in (-0.35, -0.15, 0.1, 0.3)] if multi else list(SEGMENT_COLOURS)
+    )
     strips = np.stack([pts[:, :-1, :], pts[:, 1:, :]], axis=2).reshape(n * 4, 2, 2)
     rec.log(
         f"{w}/body",
@@ -244,7 +250,7 @@ def log_run(
     rec.log(
         f"{w}/joints",
         rr.Points2D.from_fields(
-            colors=[shade(tint, -0.5) if multi else (40, 40, 40)],
+            colors=[on_dark(shade(tint, 0.5)) if multi else JOINT_MARKER_COLOUR],
             radii=[0.02 if multi else 0.024],
             draw_order=_draw_order(21.0),
         ),
@@ -255,7 +261,8 @@ def log_run(
         indexes=[times],
         columns=rr.Points2D.columns(positions=pts.reshape(n * 5, 2)).partition(np.full(n, 5)),
     )
-    com_colour = tint if multi else (0, 0, 0)
+    # The CoM and its trail: the run's colour (lightened to stay visible) or a bright yellow.
+    com_colour = on_dark(tint) if multi else COM_COLOUR
     rec.log(
         f"{w}/com",
         rr.Points2D.from_fields(
@@ -291,7 +298,7 @@ def log_run(
         rec.log(
             f"{w}/forces/{kind}",
             rr.Arrows2D.from_fields(
-                colors=[colour_1 if not multi else shade(tint, 0.3)],
+                colors=[colour_1 if not multi else on_dark(shade(tint, 0.3))],
                 radii=[0.006],
                 draw_order=_draw_order(15.0),
             ),

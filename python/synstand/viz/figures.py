@@ -28,11 +28,12 @@ import numpy as np  # noqa: E402
 import polars as pl  # noqa: E402
 from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from synstand._core import JOINT_NAMES, MUSCLE_NAMES  # noqa: E402
 from synstand.data.patterns import trapezoid  # noqa: E402
 from synstand.sweep.maps import PAPER_AXIS, Slice  # noqa: E402
-from synstand.viz.style import LABEL_COLOURS, SHIFT_COLOURS, STRATEGY_COLOURS  # noqa: E402
+from synstand.viz.style import PALETTE, axis_label, axis_scale, hex_colour  # noqa: E402
 
 DPI = 110
 STRIP_SHIFTS = (-0.10, -0.05, 0.05)
@@ -220,6 +221,13 @@ def _stick(ax: plt.Axes, pts: np.ndarray, dx: float, colour: str, alpha: float) 
     ax.plot(pts[:, 0] + dx, pts[:, 1], "-o", color=colour, lw=1.5, ms=2.5, alpha=alpha)
 
 
+def run_hex_colours(runs: Mapping[float, Any]) -> dict[float, str]:
+    """{shift: colour} of the Fig. 8 runs: `PALETTE`'s run colours in order of the shift, as in the
+    Fig. 8 recording (`synstand.study.fig8.write_recording` logs the runs in that order)."""
+    order = sorted(runs)
+    return {d: hex_colour(c) for d, c in zip(order, PALETTE.run_colours(len(order)))}
+
+
 def fig8(path: Path, key: str, set_runs: Any, summary: Mapping[str, Any]) -> Path:
     """Fig. 8: CoM paths of the onset sweep and stick-figure strips of three runs."""
     model = set_runs.model
@@ -235,9 +243,10 @@ def fig8(path: Path, key: str, set_runs: Any, summary: Mapping[str, Any]) -> Pat
     axx, axy = fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[0, 2])
     axx.axhspan(x0, x1, color="#2ca02c", alpha=0.12)
     axy.axhline(eta, color="k", ls="--", lw=1)
+    colours = run_hex_colours(runs)
     for d, r in runs.items():
         tr, o = r.trajectory, r.outcome
-        c = SHIFT_COLOURS.get(round(d, 3), "#333333")
+        c = colours[d]
         lab = f"δ3 = {d * 1000:+.0f} ms: {o.label}" + (f", {o.strategy}" if o.strategy != "none" else "")
         ax.plot(tr.com[:, 0], tr.com[:, 1], color=c, lw=1.3, label=lab)
         axx.plot(tr.t, tr.com[:, 0], color=c, lw=1.2)
@@ -269,7 +278,7 @@ def fig8(path: Path, key: str, set_runs: Any, summary: Mapping[str, Any]) -> Pat
             dx = k * spacing
             sa.plot([dx - 0.6, dx - 0.1], [h, h], color="#8c564b", lw=3, alpha=0.5)
             sa.plot([dx + x0, dx + x1], [0, 0], color="#2ca02c", lw=4, alpha=0.5)
-            _stick(sa, pts, dx, SHIFT_COLOURS.get(round(d, 3), "#333333"), 1.0)
+            _stick(sa, pts, dx, colours[d], 1.0)
             sa.plot(tr.com[i, 0] + dx, tr.com[i, 1], "x", color="k", ms=5)
             sa.text(dx, -0.12, f"{tr.t[i]:.1f} s", ha="center", fontsize=7)
         sa.axhline(eta, color="k", ls="--", lw=0.6)
@@ -326,9 +335,13 @@ def _grid(
 
 def _categories(
     ax: plt.Axes, cells: pl.DataFrame, column: str, colours: Mapping[str, str], title: str
-) -> None:
-    """One categorical panel: each cell coloured by its `column` value, legend of those present."""
+) -> list[str]:
+    """One categorical panel: each cell coloured by its `column` value, a legend entry for every
+    value drawn (in `colours`' order). Returns the legend's entries."""
     names = list(colours)
+    unknown = sorted(set(cells[column].to_list()) - set(names))
+    if unknown:
+        raise ValueError(f"no colour for {column} value(s) {unknown}")
     xs, ys, z = _grid(cells, column, {k: i for i, k in enumerate(names)})
     ax.pcolormesh(
         _edges(xs),
@@ -340,9 +353,42 @@ def _categories(
     )
     ax.set_title(title)
     present = set(cells[column].to_list())
+    entries = [k for k in names if k in present]
     ax.legend(
-        handles=[Patch(color=colours[k], label=k) for k in names if k in present], fontsize=7, loc="best"
+        handles=[Patch(color=colours[k], label=k) for k in entries],
+        fontsize=7,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        borderaxespad=0.0,
     )
+    return entries
+
+
+def _stays_up_class(share: float, label: str) -> str:
+    if label != "stood_up":
+        return "no success"
+    return "yes" if share >= 0.5 else "falls later"
+
+
+def _with_classes(cells: pl.DataFrame) -> pl.DataFrame:
+    """The cells with their outcome class and stays-up class (`PALETTE`'s keys)."""
+    return cells.with_columns(
+        pl.struct("label", "strategy")
+        .map_elements(lambda r: PALETTE.outcome_class(r["label"], r["strategy"]), return_dtype=pl.Utf8)
+        .alias("outcome_class"),
+        pl.struct("share_stays_up", "label")
+        .map_elements(lambda r: _stays_up_class(r["share_stays_up"], r["label"]), return_dtype=pl.Utf8)
+        .alias("stays_up_class"),
+    )
+
+
+def _label_axis(ax: plt.Axes, which: str, path: str, units: Mapping[str, str]) -> None:
+    """Name the axis with the parameter's meaning and unit; ticks in the display unit (e.g. ms)."""
+    scale = axis_scale(path)
+    (ax.set_xlabel if which == "x" else ax.set_ylabel)(axis_label(path, units.get(path)))
+    if scale != 1.0:
+        axis = ax.xaxis if which == "x" else ax.yaxis
+        axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v * scale:g}"))
 
 
 def strategy_map(
@@ -351,34 +397,72 @@ def strategy_map(
     title: str = "",
     paper: Sequence[tuple[float, float, str]] = (),
     facet_value: float | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Path:
-    """Two panels per facet value: outcome (label, or share stood_up if aggregated) and strategy."""
+    """`strategy_map_figure` saved as a PNG at `out` (parents created). Returns the path."""
+    fig = strategy_map_figure(sl, title, paper, units)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def strategy_map_figure(
+    sl: Slice,
+    title: str = "",
+    paper: Sequence[tuple[float, float, str]] = (),
+    units: Mapping[str, str] | None = None,
+) -> plt.Figure:
+    """The panels of a slice, a row per facet value. One cell per grid point: outcome class (label,
+    a success split by strategy: `PALETTE`, as in the Rerun map) and whether a success stays up;
+    pooled cells (aggregated or binned): share stood_up, majority strategy, share staying up.
+    Axes are named with their meaning and unit (`units`: {parameter path: unit})."""
+    units = units or {}
     facets: list[float | None] = [None]
     if sl.facet is not None:
         facets = [float(v) for v in np.sort(sl.cells["facet"].unique().to_numpy())]
     pooled = bool(sl.aggregated or sl.binned)
+    n_panels = 3 if pooled else 2
     row_h = 3.8 if sl.y is not None else 2.0
-    fig, axs = plt.subplots(len(facets), 2, figsize=(11, row_h * len(facets) + 0.9), squeeze=False)
+    fig, axs = plt.subplots(
+        len(facets), n_panels, figsize=(6.2 * n_panels, row_h * len(facets) + 0.9), squeeze=False
+    )
+    outcome_colours = {k: hex_colour(c) for k, c in PALETTE.outcome_classes().items()}
+    strategy_colours = {k: hex_colour(c) for k, c in PALETTE.strategies.items()}
+    stays_colours = {k: hex_colour(c) for k, c in PALETTE.stays_up.items()}
     for r, fv in enumerate(facets):
-        cells = sl.cells if fv is None else sl.cells.filter(pl.col("facet") == fv)
-        a0, a1 = axs[r]
+        cells = _with_classes(sl.cells if fv is None else sl.cells.filter(pl.col("facet") == fv))
+        row = list(axs[r])
         if pooled:
-            xs, ys, z = _grid(cells, "share_stood_up", None)
-            im = a0.pcolormesh(_edges(xs), _edges(ys), z, cmap="RdYlGn", vmin=0, vmax=1, shading="flat")
-            fig.colorbar(im, ax=a0, label="share stood_up")
-            a0.set_title("outcome: share stood_up per cell")
+            for a, col, label in (
+                (row[0], "share_stood_up", "share stood_up"),
+                (row[2], "share_stays_up", "share staying up (of all runs)"),
+            ):
+                xs, ys, z = _grid(cells, col, None)
+                im = a.pcolormesh(_edges(xs), _edges(ys), z, cmap="RdYlGn", vmin=0, vmax=1, shading="flat")
+                fig.colorbar(im, ax=a, label=label)
+                a.set_title(f"outcome: {label} per cell")
+            _categories(
+                row[1], cells, "strategy", strategy_colours, "strategy (of stood_up, majority per cell)"
+            )
         else:
-            _categories(a0, cells, "label", LABEL_COLOURS, "outcome (label)")
-        strategy_title = "strategy (of stood_up" + (", majority per cell)" if pooled else ")")
-        _categories(a1, cells, "strategy", STRATEGY_COLOURS, strategy_title)
-        for a in (a0, a1):
-            a.set_xlabel(sl.x)
+            _categories(
+                row[0], cells, "outcome_class", outcome_colours, "outcome (label; stood_up by strategy)"
+            )
+            _categories(row[1], cells, "stays_up_class", stays_colours, "after success: stays up to the end")
+        for a in row:
+            _label_axis(a, "x", sl.x, units)
             if sl.y is None:
                 a.set_yticks([])
             else:
-                a.set_ylabel(sl.y)
+                _label_axis(a, "y", sl.y, units)
             if fv is not None:
-                a.set_title(f"{a.get_title()}\n{sl.facet} = {fv:g}", fontsize=9)
+                fs = axis_scale(sl.facet or "")
+                a.set_title(
+                    f"{a.get_title()}\n{axis_label(sl.facet or '', units.get(sl.facet or ''))} = {fv * fs:g}",
+                    fontsize=9,
+                )
             for px, py, lab in paper:
                 if fv is None or sl.facet is None or _paper_in_facet(sl.facet, fv, lab):
                     a.plot(px, py, marker="*", ms=13, mfc="white", mec="black", ls="none")
@@ -394,11 +478,7 @@ def strategy_map(
         fontsize=9,
     )
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def _paper_in_facet(facet: str, fv: float, lab: str) -> bool:

@@ -38,7 +38,7 @@ from synstand.model import Model
 from synstand.simulate import Result
 from synstand.viz.blueprints import blueprint_multi, blueprint_single
 from synstand.viz.entities import FORCE_SCALE_M_PER_N, frame_indices, log_run, synergy_names
-from synstand.viz.style import RUN_COLOUR_NAMES, RUN_COLOURS, Rgb, fmt_value, run_colours
+from synstand.viz.style import PALETTE, Rgb, fmt_value
 
 APPLICATION_ID = "synstand"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -78,9 +78,7 @@ def _summary_markdown(runs: Sequence[tuple[str, Model, Result]], colours: Sequen
     lines = [f"# {title}", "", head, "|---|---|---|---|---|---|---|---|"]
     for (name, _m, r), c in zip(runs, colours):
         o, mt = r.outcome, r.outcome.metrics
-        cname = (
-            RUN_COLOUR_NAMES[RUN_COLOURS.index(c)] if c in RUN_COLOURS else f"#{c[0]:02x}{c[1]:02x}{c[2]:02x}"
-        )
+        cname = PALETTE.run_colour_name(c)
         lines.append(
             f"| `{name}` | {cname} | `{o.label}` | `{o.strategy}` | {fmt_value(o.stays_up)} | "
             f"{fmt_value(mt.get('seat_off_time_s', float('nan')))} | "
@@ -170,7 +168,7 @@ def write_runs(
     dup = sorted({r[0] for r, n in zip(runs, names) if names.count(n) > 1})
     if dup:
         raise ValueError(f"write_runs: duplicate run names {dup}")
-    colours = run_colours(len(runs))
+    colours = PALETTE.run_colours(len(runs))
     n_syn = max(m.n_synergies for _, m, _ in runs)
     title = title or f"synstand: {len(runs)} runs"
     widest = max((m for _, m, _ in runs), key=lambda m: m.n_synergies)

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -17,19 +17,22 @@ from synstand.simulate import Result, simulate
 from synstand.sweep.store import read_results
 from synstand.viz.entities import FLIP_Y
 from synstand.viz.record import safe_run_name, write_runs
-from synstand.viz.style import OUTCOME_COLOURS, Rgb, fmt_value
+from synstand.viz.style import MAP_AXES_COLOUR, PALETTE, Rgb, axis_label, fmt_value, parameter_units
 
 
 @dataclass
 class StrategyMap:
-    """Every point of a sweep on two of its axes, coloured by outcome, labelled with its
-    parameters; `selected` {row position: run name} marks the re-simulated points."""
+    """Every point of a sweep on two of its axes, coloured by outcome class (`PALETTE`, as in
+    `synstand map`'s PNG), labelled with its parameters and whether it stays up; `selected`
+    {row position: run name} marks the re-simulated points; `units` {axis: unit} names the axes."""
 
     axes: list[str]
     values: dict[str, list[Any]]  # axis → value per point
     labels: list[str]
     strategies: list[str]
     selected: dict[int, str]
+    stays_up: list[bool | None] | None = None
+    units: dict[str, str] = field(default_factory=dict)
 
     def _coords(self, axis: str) -> tuple[np.ndarray, list[tuple[float, str]]]:
         vals = self.values[axis]
@@ -48,6 +51,14 @@ class StrategyMap:
             ticks = [(pos[c], c) for c in cats]
         return u, ticks
 
+    def legend_entries(self) -> dict[str, Rgb]:
+        """{outcome class: colour} of every class drawn on the map, in `PALETTE`'s order."""
+        drawn = {PALETTE.outcome_class(lab, st) for lab, st in zip(self.labels, self.strategies)}
+        known = PALETTE.outcome_classes()
+        out = {k: c for k, c in known.items() if k in drawn}
+        out.update({k: PALETTE.unknown for k in sorted(drawn - set(known))})
+        return out
+
     def log(self, rec: rr.RecordingStream, run_colours: Mapping[str, Rgb]) -> None:
         """Log the map (points, selected rings, axes, ticks, legend) into `rec`."""
         n = len(self.labels)
@@ -56,17 +67,19 @@ class StrategyMap:
         ux, xt = self._coords(x_axis) if x_axis else (np.full(n, 0.5), [])
         uy, yt = self._coords(y_axis) if y_axis else (np.full(n, 0.5), [])
         xy = np.stack([ux, uy], axis=1)
-        keys = [
-            f"{lab}/{s}" if lab == "stood_up" and f"{lab}/{s}" in OUTCOME_COLOURS else lab
-            for lab, s in zip(self.labels, self.strategies)
-        ]
-        colours = [OUTCOME_COLOURS.get(k, (255, 0, 255)) for k in keys]
+        colours = [PALETTE.outcome(lab, st) for lab, st in zip(self.labels, self.strategies)]
         texts = []
         for i in range(n):
             p = ", ".join(f"{a}={fmt_value(self.values[a][i])}" for a in self.axes)
+            up = self.stays_up[i] if self.stays_up is not None else None
             texts.append(
                 f"{p}: {self.labels[i]}"
                 + (f" ({self.strategies[i]})" if self.strategies[i] != "none" else "")
+                + (
+                    f", stays up: {fmt_value(bool(up))}"
+                    if self.labels[i] == "stood_up" and up is not None
+                    else ""
+                )
             )
         base = "sweep/strategy_map"
         rec.log(base, FLIP_Y, static=True)
@@ -90,14 +103,16 @@ class StrategyMap:
                 static=True,
             )
         frame = [[[-0.08, -0.08], [1.08, -0.08]], [[-0.08, -0.08], [-0.08, 1.08]]]
-        rec.log(f"{base}/axes", rr.LineStrips2D(frame, colors=[(120, 120, 120)], radii=[0.003]), static=True)
+        rec.log(f"{base}/axes", rr.LineStrips2D(frame, colors=[MAP_AXES_COLOUR], radii=[0.003]), static=True)
         tick_pos = [[u, -0.14] for u, _ in xt] + [[-0.2, u] for u, _ in yt]
         tick_lab = [s for _, s in xt] + [s for _, s in yt]
         tick_pos += [[0.5, -0.24]] + ([[-0.2, 1.16]] if y_axis else [])
-        tick_lab += [x_axis or "point"] + ([y_axis] if y_axis else [])
+        tick_lab += [axis_label(x_axis, self.units.get(x_axis)) if x_axis else "point"] + (
+            [axis_label(y_axis, self.units.get(y_axis))] if y_axis else []
+        )
         rec.log(
             f"{base}/ticks",
-            rr.Points2D(tick_pos, radii=[0.001], colors=[(80, 80, 80)], labels=tick_lab, show_labels=True),
+            rr.Points2D(tick_pos, radii=[0.001], colors=[MAP_AXES_COLOUR], labels=tick_lab, show_labels=True),
             static=True,
         )
         legend = [
@@ -113,11 +128,7 @@ class StrategyMap:
                 "",
             ]
         legend += ["| colour | outcome |", "|---|---|"]
-        legend += [
-            f"| #{c[0]:02x}{c[1]:02x}{c[2]:02x} | `{k}` |"
-            for k, c in OUTCOME_COLOURS.items()
-            if k != "stood_up"
-        ]
+        legend += [f"| {PALETTE.hex(c)} | `{k}` |" for k, c in self.legend_entries().items()]
         legend += ["", "Large rings: the re-simulated points, in their run's colour."]
         rec.log(
             "sweep/legend",
@@ -222,6 +233,10 @@ def record_sweep(
             str(x) for x in (df["strategy"].to_list() if "strategy" in df.columns else ["none"] * df.height)
         ],
         selected=selected,
+        stays_up=[None if v is None else bool(v) for v in df["stays_up"].to_list()]
+        if "stays_up" in df.columns
+        else None,
+        units=parameter_units(model),
     )
     title = f"sweep {results.name}: {len(runs)} of {n_matched} matching rows" + (
         f" where {where}" if where else ""
