@@ -261,3 +261,20 @@ def test_run_colours_stay_distinct_beyond_the_palette():
     for n in (1, 5, 10, 11, 50):
         c = style.run_colours(n)
         assert len(c) == n and len(set(c)) == n
+
+
+def test_read_scalars_gives_back_the_trajectory(single, run):
+    path, _ = single
+    df = record.read_scalars(path, "/joints/angle/")
+    assert sorted(df["entity"].unique().to_list()) == sorted(f"/joints/angle/{j}" for j in JOINTS)
+    knee = df.filter(df["entity"] == "/joints/angle/knee")
+    np.testing.assert_array_equal(knee["value"].to_numpy(), run.trajectory.q[:, 1])
+    np.testing.assert_allclose(knee["sim_time_s"].to_numpy(), run.trajectory.t, atol=1e-9)
+    assert record.read_scalars(path, "/nothing/").height == 0
+
+
+def test_read_scalars_refuses_a_foreign_file(tmp_path):
+    bad = tmp_path / "x.rrd"
+    bad.write_bytes(b"not a recording")
+    with pytest.raises(ValueError, match="not a readable Rerun recording"):
+        record.read_scalars(bad)

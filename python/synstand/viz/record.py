@@ -30,12 +30,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
+import polars as pl
 import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
 from synstand.model import Model
 from synstand.simulate import Result
+from synstand.viz.blueprints import TIMELINE as TIMELINE_NAME
 from synstand.viz.blueprints import blueprint_multi, blueprint_single
 from synstand.viz.entities import FORCE_SCALE_M_PER_N, frame_indices, log_run, synergy_names
 from synstand.viz.style import PALETTE, Rgb, fmt_value
@@ -238,3 +240,27 @@ def check_rrd(path: str | Path) -> dict[str, Any]:
     if chunks == 0:
         raise ValueError(f"{p}: the recording holds no data")
     return {"entities": sorted(entities), "chunks": chunks, "recordings": len(recs)}
+
+
+def read_scalars(path: str | Path, prefix: str = "/") -> pl.DataFrame:
+    """Every time series (Rerun `Scalars`) of a recording under the entity path `prefix`, in long
+    form: columns `entity` (e.g. "/joints/angle/knee"), `sim_time_s` and `value`, sorted by entity
+    and time. A one-line `ValueError`/`OSError` if the file is not a readable recording."""
+    check_rrd(path)
+    frames = []
+    for ch in RrdReader(Path(path)).stream():
+        if ch.is_static or not ch.entity_path.startswith(prefix):
+            continue
+        rb = ch.to_record_batch()
+        if "Scalars:scalars" not in rb.schema.names or TIMELINE_NAME not in rb.schema.names:
+            continue
+        t_ns = rb.column(TIMELINE_NAME).cast("int64").to_numpy()
+        values = [v[0] if v else float("nan") for v in rb.column("Scalars:scalars").to_pylist()]
+        frames.append(
+            pl.DataFrame(
+                {"entity": [ch.entity_path] * len(values), "sim_time_s": t_ns / 1e9, "value": values}
+            )
+        )
+    if not frames:
+        return pl.DataFrame(schema={"entity": pl.Utf8, "sim_time_s": pl.Float64, "value": pl.Float64})
+    return pl.concat(frames).sort("entity", "sim_time_s")
