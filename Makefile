@@ -52,7 +52,7 @@ lint: setup
 	cargo fmt --all -- --check
 	PYO3_PYTHON=$(abspath $(BIN)/python) cargo clippy --workspace --all-targets -- -D warnings
 
-## Benchmarks (numbers in the README): criterion, simulate vs MuJoCo, sweeps, extraction.
+## Benchmarks (numbers in docs/performance.md): criterion, simulate vs MuJoCo, sweeps, extraction.
 ## `make bench-rss` adds the 100,000-point peak-RSS sweep (several minutes).
 bench: setup
 	cargo bench -p synstand-core --bench engine

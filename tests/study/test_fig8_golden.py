@@ -1,5 +1,5 @@
 """The headline result, pinned: the default model's Fig. 8 (label, strategy, stays up to 10 s per
-δ3). A golden test: update it on purpose, with the README's Fig. 8 table, when the model changes."""
+δ3). A golden test: update it on purpose, with the Fig. 8 table of docs/results.md, when the model changes."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 import synstand
 
 #: δ3 (s) → (label, strategy, stays_up): engine 0.3 with the stance hand-over,
-#: models/nominal_synergies.toml of the calibration rule (README "Issue 7").
+#: models/nominal_synergies.toml of the calibration rule (docs/results.md, "Issue 7").
 GOLDEN = {
     -0.10: ("fell_backward", "none", False),
     -0.05: ("fell_backward", "none", False),
