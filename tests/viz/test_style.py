@@ -136,6 +136,8 @@ def test_rerun_map_uses_the_same_colours_and_legend(tmp_path: Path) -> None:
     assert len(smap.legend_entries()) == 5
     ticks = comps["/sweep/strategy_map/ticks"]["Points2D:labels"]
     assert "δ3, onset shift of synergy 3 (ms)" in ticks and "chair height (m)" in ticks
+    assert {"-100", "0", "100"} <= set(ticks) and "-0.1" not in ticks  # onset ticks in ms, like the title
+    assert {"0", "0.05"} <= set(ticks)  # the chair height in m
 
 
 def test_runs_have_the_same_colours_in_the_recording_and_the_figure(tmp_path: Path, model) -> None:

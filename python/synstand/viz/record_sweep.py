@@ -17,7 +17,15 @@ from synstand.simulate import Result, simulate
 from synstand.sweep.store import read_results
 from synstand.viz.entities import FLIP_Y
 from synstand.viz.record import safe_run_name, write_runs
-from synstand.viz.style import MAP_AXES_COLOUR, PALETTE, Rgb, axis_label, fmt_value, parameter_units
+from synstand.viz.style import (
+    MAP_AXES_COLOUR,
+    PALETTE,
+    Rgb,
+    axis_label,
+    axis_scale,
+    fmt_value,
+    parameter_units,
+)
 
 
 @dataclass
@@ -43,7 +51,8 @@ class StrategyMap:
             span = hi - lo if hi > lo else 1.0
             u = (x - lo) / span if hi > lo else np.full_like(x, 0.5)
             ticks_v = uniq if len(uniq) <= 9 else np.linspace(lo, hi, 5)
-            ticks = [(((v - lo) / span) if hi > lo else 0.5, fmt_value(v)) for v in ticks_v]
+            scale = axis_scale(axis)  # ticks in the axis title's unit (onset shifts in ms)
+            ticks = [(((v - lo) / span) if hi > lo else 0.5, fmt_value(v * scale)) for v in ticks_v]
         except (TypeError, ValueError):  # categorical (choices, booleans)
             cats = sorted({fmt_value(v) for v in vals})
             pos = {c: (i / (len(cats) - 1) if len(cats) > 1 else 0.5) for i, c in enumerate(cats)}
