@@ -81,7 +81,7 @@ def reproduce_cmd(
             progress=cb,
             with_ensemble=with_ensemble,
         )
-    t = Table(title="the paper's claims (PAPER.md §9), recomputed by this run", show_lines=True)
+    t = Table(title="the paper's claims (docs/model.md §9), recomputed by this run", show_lines=True)
     for c in ("claim", "paper", "extracted synergies", "holds", "nominal synergies", "holds"):
         t.add_column(c, overflow="fold")
     colour = {"yes": "green", "no": "red", "n/a": "dim"}
