@@ -16,6 +16,7 @@ import pytest
 
 import synstand
 from synstand import sweep
+from synstand.sweep import store
 
 SPEC = """
 [sweep]
@@ -329,7 +330,8 @@ def test_resume_refuses_when_stored_results_do_not_reproduce(tmp_path: Path) -> 
     spec = write_spec(tmp_path)
     out = tmp_path / "o"
     sweep.run(spec, out, threads=1, chunk_size=4, max_chunks=1)
-    # Tamper with the stored row of point 0, as a changed engine would have produced it.
+    # Change the stored row of point 0, as a changed engine would have produced it (and written
+    # it with its manifest entry: the part is intact, the engine differs).
     f = sweep.part_path(out, 0)
     df = pl.read_parquet(f)
     df = df.with_columns(
@@ -338,6 +340,7 @@ def test_resume_refuses_when_stored_results_do_not_reproduce(tmp_path: Path) -> 
         .otherwise(pl.col("max_com_height_m"))
         .alias("max_com_height_m")
     )
-    df.write_parquet(f)
+    tf = pl.read_parquet(sweep.traj_path(out, 0))
+    store.write_chunk(out, 0, sweep.info(out)["sweep_id"], (0, 4), df, tf)
     with pytest.raises(sweep.SynstandError, match="re-simulated now differs"):
         sweep.run(spec, out, threads=1)

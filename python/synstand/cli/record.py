@@ -310,7 +310,7 @@ def view_cmd(rrd, check, png, time_s, web) -> None:
     if check:
         click.echo(
             f"{rrd}: {info['recordings']} recording(s), {info['chunks']} chunks, "
-            f"{len(info['entities'])} entities"
+            f"{len(info['entities'])} entities; content hash: {info['hash']}"
         )
         for e in info["entities"]:
             click.echo(f"  {e}")

@@ -58,6 +58,11 @@ def _progress():
 
 def _print_summary(report, out: Path) -> None:
     con = Console()
+    for c, problem in report.refused_chunks.items():
+        click.echo(
+            f"refused {sweep.part_path(out, c)}: {problem}; re-ran chunk {c} (old files kept as *.refused)",
+            err=True,
+        )
     df = sweep.load(out, lazy=True)
     total = df.select(pl.len()).collect().item()
     t = Table(title=f"sweep '{report.name}' → {out}  ({total}/{report.n_points} points stored)")
@@ -122,6 +127,12 @@ def _print_summary(report, out: Path) -> None:
     "synstand build and DIR at the same path), or local:N one-thread worker processes. "
     "--threads is then unused.",
 )
+@click.option(
+    "--allow-large",
+    is_flag=True,
+    help=f"Allow a sweep of more than {sweep.MAX_SWEEP_POINTS:,} points (run chunk by chunk; "
+    "check its time with --dry-run first).",
+)
 def sweep_cmd(
     spec: Path,
     out: Path | None,
@@ -129,11 +140,12 @@ def sweep_cmd(
     chunk_size: int | None,
     dry_run: bool,
     dask_address: str | None,
+    allow_large: bool,
 ) -> None:
     """Run the sweep SPEC (TOML) into --out DIR, resumably."""
     s = sweep.load_spec(spec)
     if dry_run:
-        est = sweep.estimate(s, threads)
+        est = sweep.estimate(s, threads, allow_large=allow_large)
         cs = chunk_size or s.chunk_size or sweep.DEFAULT_CHUNK_SIZE
         n = est["n_points"]
         click.echo(
@@ -162,7 +174,15 @@ def sweep_cmd(
         bar["p"].update(bar["t"], completed=done, total=total)
 
     try:
-        report = sweep.run(s, out, threads=threads, chunk_size=chunk_size, dask=dask_address, progress=update)
+        report = sweep.run(
+            s,
+            out,
+            threads=threads,
+            chunk_size=chunk_size,
+            dask=dask_address,
+            progress=update,
+            allow_large=allow_large,
+        )
     finally:
         if bar:
             bar["p"].stop()

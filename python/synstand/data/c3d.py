@@ -52,7 +52,8 @@ import numpy as np
 
 from synstand._core import MUSCLE_NAMES
 from synstand._util import toml
-from synstand.errors import TrialError
+from synstand._util.files import read_text_bounded
+from synstand.errors import SynstandError, TrialError
 
 MARKER_ROLES = ("ankle", "knee", "hip", "lumbar", "shoulder", "head")
 PLATE_ROLES = ("seat", "feet")
@@ -130,9 +131,9 @@ def load_mapping(path: str | Path | None = None) -> dict[str, Any]:
     else:
         p = Path(path)
         try:
-            d = tomllib.loads(p.read_text())
-        except OSError as e:
-            raise TrialError(f"cannot read mapping file {p}: {e.strerror}") from None
+            d = tomllib.loads(read_text_bounded(p, "mapping file"))
+        except SynstandError as e:
+            raise TrialError(str(e)) from None
         except tomllib.TOMLDecodeError as e:
             raise TrialError(f"mapping file {p}: not valid TOML ({e})") from None
         m = _merge(DEFAULT_MAPPING, d)
@@ -248,7 +249,8 @@ def _declared_size(path: Path) -> tuple[int, int] | None:
     truncated file, so the size is checked against the header here."""
     import struct
 
-    raw = path.read_bytes()[: 512 * 3]
+    with open(path, "rb") as f:
+        raw = f.read(512 * 3)
     if len(raw) < 512:
         return None
     pblock = raw[0]

@@ -12,6 +12,7 @@ import numpy as np
 
 from synstand._core import MUSCLE_NAMES
 from synstand._util import toml
+from synstand._util.files import read_text_bounded
 from synstand._util.provenance import versions
 
 #: The libraries a synergy file's provenance lists (`provenance.versions`).
@@ -69,7 +70,7 @@ def write_synergy_toml(
 
 def read_synergy_toml(path: str | Path) -> dict[str, Any]:
     """The file as data: {provenance, W (12 × N), patterns (list of dicts)}."""
-    d = tomllib.loads(Path(path).read_text())
+    d = tomllib.loads(read_text_bounded(path, "synergy file"))
     syn = d.get("synergy", [])
     w = np.zeros((len(MUSCLE_NAMES), len(syn)))
     pats = []

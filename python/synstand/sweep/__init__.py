@@ -11,7 +11,15 @@ Layer: imports the top level (`synstand.model`, `synstand.errors`) and `synstand
 from synstand.errors import SynstandError
 from synstand.sweep.maps import PAPER_AXIS, PAPER_VALUES
 from synstand.sweep.run import RunReport, default_threads, estimate, run
-from synstand.sweep.spec import SWITCHES, Spec, load_spec, parse_spec
+from synstand.sweep.spec import (
+    MAX_AXIS_VALUES,
+    MAX_LARGE_SWEEP_POINTS,
+    MAX_SWEEP_POINTS,
+    SWITCHES,
+    Spec,
+    load_spec,
+    parse_spec,
+)
 from synstand.sweep.store import (
     DEFAULT_CHUNK_SIZE,
     FALL_DTYPE,
@@ -36,6 +44,9 @@ __all__ = [
     "FALL_DTYPE",
     "LABELS",
     "LABEL_DTYPE",
+    "MAX_AXIS_VALUES",
+    "MAX_LARGE_SWEEP_POINTS",
+    "MAX_SWEEP_POINTS",
     "PAPER_AXIS",
     "PAPER_VALUES",
     "STRATEGY_DTYPE",

@@ -3,12 +3,13 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
 import os
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,17 +21,21 @@ from synstand.errors import SynstandError
 from synstand.sweep import store
 from synstand.sweep.plan import engine_from_plan
 from synstand.sweep.plan import sweep_id as plan_id
-from synstand.sweep.spec import Spec, load_spec
+from synstand.sweep.spec import MAX_SWEEP_POINTS, Spec, load_spec
 from synstand.sweep.store import (
     LABELS,
     DirectoryLock,
     clean_temps,
     done_chunks,
     is_foreign,
+    missing_chunks,
     part_path,
     results_frame,
     traj_frame,
 )
+
+#: The most Dask chunk tasks submitted at a time (more are submitted as these finish).
+_DASK_WINDOW = 256
 
 
 def _traj_selected(plan: Mapping[str, Any], start: int, end: int) -> np.ndarray:
@@ -63,21 +68,20 @@ def check_threads(threads: int) -> int:
 def _run_chunk(
     engine: _core.SweepEngine,
     plan: Mapping[str, Any],
+    sweep_id: str,
     out: Path,
     chunk: int,
     chunk_size: int,
     live: Callable[[int], Any] | None = None,
 ) -> pl.DataFrame:
-    """Run one chunk and write its files (trajectories first, then the part that marks it done).
-    `live(points done in this chunk)` is called while the chunk runs."""
+    """Run one chunk and write its files (trajectories, manifest entry, then the part that marks
+    it done). `live(points done in this chunk)` is called while the chunk runs."""
     start = chunk * chunk_size
     end = min(start + chunk_size, engine.n_points)
     sel = _traj_selected(plan, start, end)
-    if len(sel):
-        tf = traj_frame(engine.trajectories(sel, int(plan["traj_stride"])))
-        store.write_trajectories(out, chunk, tf)
+    tf = traj_frame(engine.trajectories(sel, int(plan["traj_stride"]))) if len(sel) else None
     df = results_frame(engine.run(start, end, live), engine.axis_paths, chunk)
-    store.write_part(out, chunk, df)
+    store.write_chunk(out, chunk, sweep_id, (start, end), df, tf)
     return df
 
 
@@ -102,7 +106,7 @@ def _dask_chunk(out_dir: str, sweep_id: str, chunk: int, chunk_size: int) -> dic
             raise SynstandError(f"{out_dir}: plan.json does not match sweep {sweep_id[:12]}…")
         _WORKER_ENGINES[key] = (engine_from_plan(plan, 1), plan)
     engine, plan = _WORKER_ENGINES[key]
-    df = _run_chunk(engine, plan, Path(out_dir), chunk, chunk_size)
+    df = _run_chunk(engine, plan, sweep_id, Path(out_dir), chunk, chunk_size)
     return _counts(df)
 
 
@@ -129,6 +133,8 @@ class RunReport:
     label_counts: dict[str, int]
     threads: int
     backend: str
+    #: {chunk: what was wrong} of stored chunks refused at the start (and re-run).
+    refused_chunks: dict[int, str] = field(default_factory=dict)
 
     @property
     def points_per_s(self) -> float:
@@ -144,15 +150,19 @@ def run(
     dask: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     max_chunks: int | None = None,
+    allow_large: bool = False,
 ) -> RunReport:
     """Run (or resume) a sweep into DIR. `progress(points_done, points_total)`: after each chunk
     (and, locally, every 50 ms while a chunk runs; those counts include points not yet stored).
 
     `dask`: None (local rayon pool), "local:N" (a LocalCluster of N one-thread worker
     processes) or a scheduler address. `max_chunks`: stop after that many chunks (testing).
+    `allow_large`: run a sweep of more than `MAX_SWEEP_POINTS` points (chunk by chunk; its
+    points' models are then validated as their chunk runs, not all before the first).
     """
     if not isinstance(spec, Spec):
         spec = load_spec(spec)
+    n_points = spec.check_size(allow_large)
     out = Path(out)
     threads = check_threads(threads or default_threads())
     if chunk_size is not None and (
@@ -174,9 +184,13 @@ def run(
         clean_temps(out)
         cs, nc, n = manifest["chunk_size"], manifest["n_chunks"], manifest["n_points"]
         done = done_chunks(out, nc)
-        todo = [c for c in range(nc) if c not in done]
+        refused = store.damaged_chunks(out, manifest, done)
+        for c in refused:  # re-run below; its files are kept aside (*.refused)
+            store.set_aside(out, c)
+            done.discard(c)
+        todo: Iterable[int] = missing_chunks(nc, done)
         if max_chunks is not None:
-            todo = todo[:max_chunks]
+            todo = itertools.islice(todo, max_chunks)
         done_points = sum(min(cs, n - c * cs) for c in done)
         if progress:
             progress(done_points, n)
@@ -185,14 +199,21 @@ def run(
         points_run = 0
         # Every point's model is valid, and (resuming) the engine still reproduces what is stored.
         engine = engine_from_plan(plan, threads if dask is None else 1)
-        engine.check()
-        if done and todo:
-            _check_reproduces(engine, out, min(done), cs)
+        if n_points <= MAX_SWEEP_POINTS:
+            engine.check()
+        todo = iter(todo)
+        first = next(todo, None)
+        if first is not None:
+            todo = itertools.chain([first], todo)
+            if done:
+                _check_reproduces(engine, out, min(done), cs)
+        chunks_run = 0
         if dask is None:
             backend = f"local, {threads} thread{'s' if threads > 1 else ''}"
             for c in todo:
+                chunks_run += 1
                 live = (lambda k, base=done_points + points_run: progress(base + k, n)) if progress else None
-                df = _run_chunk(engine, plan, out, c, cs, live)
+                df = _run_chunk(engine, plan, manifest["sweep_id"], out, c, cs, live)
                 for k, v in _counts(df).items():
                     if k != "_points":
                         counts[k] += v
@@ -200,12 +221,23 @@ def run(
                 if progress:
                     progress(done_points + points_run, n)
         else:
-            backend, points_run = _run_dask(
+            backend, chunks_run, points_run = _run_dask(
                 dask, plan, manifest, out, todo, counts, lambda k: progress and progress(done_points + k, n)
             )
         elapsed = time.perf_counter() - t0
     return RunReport(
-        out, manifest["name"], n, nc, len(done), len(todo), points_run, elapsed, counts, threads, backend
+        out,
+        manifest["name"],
+        n,
+        nc,
+        len(done),
+        chunks_run,
+        points_run,
+        elapsed,
+        counts,
+        threads,
+        backend,
+        refused,
     )
 
 
@@ -243,10 +275,12 @@ def _run_dask(
     plan: dict,
     manifest: dict,
     out: Path,
-    todo: list[int],
+    todo: Iterable[int],
     counts: dict,
     progress: Callable[[int], Any],
-) -> tuple[str, int]:
+) -> tuple[str, int, int]:
+    """Submit the chunks `todo` as Dask tasks, at most `_DASK_WINDOW` at a time (a large sweep's
+    chunks are never all submitted at once); (backend, chunks run, points run)."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -274,42 +308,53 @@ def _run_dask(
         except OSError as e:
             raise SynstandError(f"--dask {address}: cannot reach the scheduler ({e})") from None
         backend = f"dask scheduler {address}"
-    points = 0
+    points = chunks = 0
+    todo = iter(todo)
+
+    def submit(c: int) -> Any:
+        return client.submit(
+            _dask_chunk_task,
+            str(out.resolve()),
+            manifest["sweep_id"],
+            c,
+            manifest["chunk_size"],
+            key=f"synstand-chunk-{manifest['sweep_id'][:12]}-{c}",
+            pure=False,
+        )
+
     try:
-        futures = [
-            client.submit(
-                _dask_chunk_task,
-                str(out.resolve()),
-                manifest["sweep_id"],
-                c,
-                manifest["chunk_size"],
-                key=f"synstand-chunk-{manifest['sweep_id'][:12]}-{c}",
-                pure=False,
-            )
-            for c in todo
-        ]
-        for fut in as_completed(futures):
+        pending = as_completed([submit(c) for c in itertools.islice(todo, _DASK_WINDOW)])
+        for fut in pending:
             r = fut.result()
             for k, v in r.items():
                 if k != "_points":
                     counts[k] += v
             points += r["_points"]
+            chunks += 1
             progress(points)
+            nxt = next(todo, None)
+            if nxt is not None:
+                pending.add(submit(nxt))
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    return backend, points
+    return backend, chunks, points
 
 
-def estimate(spec: Spec | str | Path, threads: int | None = None, probe: int | None = None) -> dict[str, Any]:
-    """Points and estimated run time from a short timing probe of evenly spread points."""
+def estimate(
+    spec: Spec | str | Path, threads: int | None = None, probe: int | None = None, allow_large: bool = False
+) -> dict[str, Any]:
+    """Points and estimated run time from a short timing probe of evenly spread points (a sweep
+    beyond `MAX_SWEEP_POINTS` needs `allow_large`, as `run` does)."""
     if not isinstance(spec, Spec):
         spec = load_spec(spec)
+    n_points = spec.check_size(allow_large)
     threads = check_threads(threads or default_threads())
     model = spec.model()
     engine = _core.SweepEngine(model.core, spec.blocks, spec.duration_s, threads)
-    engine.check()
+    if n_points <= MAX_SWEEP_POINTS:
+        engine.check()
     n = engine.n_points
     k = min(n, probe or max(16 * threads, 16))
     idx = np.unique(np.linspace(0, n - 1, k).round().astype(np.uint64))

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from synstand import _core
+from synstand._util.files import read_text_bounded
 from synstand.errors import SynstandError
 from synstand.model import Model
 
@@ -53,6 +54,19 @@ _SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description
 _DESIGN_KEYS = {"kind", "n", "seed"}
 _TRAJ_KEYS = {"points", "every", "stride"}
 _TOP_KEYS = {"sweep", "set", "axes", "design", "trajectories"}
+
+# Limits (issue 16), checked before anything is allocated, simulated or written:
+#: The most values of one axis (a list, a {start, stop, num} range, a random design's n): each
+#: axis is held in memory (8 bytes a value and column), never their product.
+MAX_AXIS_VALUES = 1 << 20
+#: The most points of a sweep run without `allow_large` (`synstand sweep --allow-large`): at
+#: ≈ 5 ms a point on one core, 10⁶ points are ≈ 1.4 core-hours.
+MAX_SWEEP_POINTS = 10**6
+#: The most points of any sweep (allow_large too): point indices stay exact as float64 (JSON,
+#: plotting) below 2⁵³.
+MAX_LARGE_SWEEP_POINTS = 1 << 53
+#: The largest spec file read (explicit value lists of ≈ 300,000 values; use ranges beyond).
+MAX_SPEC_BYTES = 4 << 20
 
 
 def _err(where: str, msg: str) -> SynstandError:
@@ -97,6 +111,26 @@ class Spec:
         """Number of points (the product of the blocks' lengths)."""
         return math.prod(v.shape[0] for _, v in self.blocks)
 
+    def check_size(self, allow_large: bool = False) -> int:
+        """The number of points if it is within `MAX_SWEEP_POINTS` (or, with `allow_large`,
+        `MAX_LARGE_SWEEP_POINTS`), else a SynstandError naming the limit and how to go beyond it."""
+        n = self.n_points
+        src = str(self.path) if self.path else "<spec>"
+        if n > MAX_LARGE_SWEEP_POINTS:
+            raise _err(
+                f"{src}: axes",
+                f"{n:.3g} points ({' × '.join(str(v.shape[0]) for _, v in self.blocks)}) exceed the "
+                f"limit of 2^53 points of any sweep: use fewer values per axis, or split it into sweeps",
+            )
+        if n > MAX_SWEEP_POINTS and not allow_large:
+            raise _err(
+                f"{src}: axes",
+                f"{n} points ({' × '.join(str(v.shape[0]) for _, v in self.blocks)}) exceed the limit "
+                f"of {MAX_SWEEP_POINTS} points of a sweep: pass --allow-large (Python: allow_large=True) "
+                "to run it chunk by chunk (check its run time with --dry-run first), or use fewer values",
+            )
+        return n
+
     def model(self) -> Model:
         """The base model: the spec's model file (or the default) with its [set] applied."""
         base = Model.from_toml(self.model_path) if self.model_path else Model.default()
@@ -120,7 +154,10 @@ def _check_value(model: Model, where: str, path: str, v: Any) -> float:
             raise _err(where, f"{v!r} is a boolean: {path} takes a number")
         x = 1.0 if v else 0.0
     elif _is_num(v):
-        x = float(v)
+        try:
+            x = float(v)
+        except OverflowError:
+            raise _err(where, f"{v} is not a finite number (beyond the float range)") from None
     elif isinstance(v, str):
         raise _err(
             where,
@@ -136,6 +173,33 @@ def _check_value(model: Model, where: str, path: str, v: Any) -> float:
     except SynstandError as e:
         raise _err(where, str(e)) from None
     return x
+
+
+def _check_values(model: Model, where: str, path: str, v: list[Any]) -> list[float]:
+    """A list axis's values: each of the right type and finite; the smallest and the largest
+    checked by the model (a parameter's valid values form an interval, so the others are valid
+    too; the engine range-checks every value again when the plan is built)."""
+    vals = []
+    for i, x in enumerate(v):
+        if isinstance(x, bool) or not _is_num(x) or abs(x) > 1e300 or not math.isfinite(x):
+            _check_value(model, f"{where}[{i}]", path, x)  # raises the value's own error
+        vals.append(1.0 if x is True else float(x))
+    if path in SWITCHES:
+        picks: list[int] = list(range(len(v)))
+    else:
+        picks = sorted({int(np.argmin(vals)), int(np.argmax(vals))})
+    for i in picks:
+        _check_value(model, f"{where}[{i}]", path, v[i])
+    return vals
+
+
+def _check_axis_length(where: str, n: int) -> None:
+    if n > MAX_AXIS_VALUES:
+        raise _err(
+            where,
+            f"{n} values exceed the limit of {MAX_AXIS_VALUES} (2^20) values per axis: use fewer, or "
+            "more axes (their product is never held in memory)",
+        )
 
 
 def _int(where: str, v: Any, lo: int = 0) -> int:
@@ -241,9 +305,10 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         if isinstance(v, list):
             if not v:
                 raise _err(where, "empty axis: give at least one value")
-            vals = [_check_value(base, f"{where}[{i}]", p, x) for i, x in enumerate(v)]
+            _check_axis_length(where, len(v))
+            vals = _check_values(base, where, p, v)
             if len(set(vals)) != len(vals):
-                raise _err(where, f"repeated values in {vals}")
+                raise _err(where, f"repeated values in {vals[:20]}{' …' if len(vals) > 20 else ''}")
             blocks.append(([p], np.array(vals, dtype=np.float64).reshape(-1, 1)))
         elif isinstance(v, dict) and set(v) <= {"start", "stop", "num"}:
             missing = {"start", "stop", "num"} - set(v)
@@ -252,13 +317,16 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             num = _int(f"{where}.num", v["num"])
             if num == 0:
                 raise _err(f"{where}.num", "empty axis: num = 0")
+            _check_axis_length(f"{where}.num", num)
             a = _check_value(base, f"{where}.start", p, v["start"])
             b = _check_value(base, f"{where}.stop", p, v["stop"])
             if num > 1 and a == b:
                 raise _err(where, f"start = stop = {a} with num = {num}: repeated values")
             grid = _linspace(a, b, num)
-            for i, x in enumerate(grid):
-                _check_value(base, f"{where}[{i}]", p, float(x))
+            if p in SWITCHES:  # a switch takes 0 and 1 only: every value is checked
+                for i, x in enumerate(grid):
+                    _check_value(base, f"{where}[{i}]", p, float(x))
+            # (else the grid lies between its checked ends; the engine range-checks every value)
             blocks.append(([p], grid.reshape(-1, 1)))
         elif isinstance(v, dict) and set(v) <= {"min", "max"}:
             if set(v) != {"min", "max"}:
@@ -293,6 +361,7 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         if "n" not in design:
             raise _err(f"{src}: design.n", "missing: the number of random points")
         n = _int(f"{src}: design.n", design["n"], 1)
+        _check_axis_length(f"{src}: design.n", n)
         if kind == "sobol" and n & (n - 1):
             raise _err(
                 f"{src}: design.n",
@@ -375,8 +444,5 @@ def _design(kind: str, n: int, seed: int, axes: list[tuple[str, float, float]]) 
 def load_spec(path: str | Path) -> Spec:
     """Read and validate the spec file at `path`."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise SynstandError(f"cannot read sweep spec {p}: {e.strerror}") from None
+    text = read_text_bounded(p, "sweep spec", MAX_SPEC_BYTES)
     return parse_spec(text, p.resolve())

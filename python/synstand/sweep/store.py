@@ -9,19 +9,25 @@ Output directory::
     DIR/versions.json   synstand / engine / polars / numpy / scipy / python versions
     DIR/parts/part-NNNNNN.parquet          one summary row per point, one file per chunk
     DIR/trajectories/traj-NNNNNN.parquet   the selected points' trajectories of that chunk
+    DIR/entries/part-NNNNNN.json           that chunk's manifest entry: sweep id, point range,
+                                           row counts, size and sha256 of both files
 
 Every file is written to a hidden temporary name in its own folder, fsynced and renamed:
 a part is either complete or absent, so an interrupted run (Ctrl-C, kill -9) resumes by
-running the chunks whose part is missing.
+running the chunks whose part is missing. A chunk's entry is written before its part: a resumed
+run re-runs, and `load` refuses (naming the file), a part that does not match its entry
+(damaged, copied over another, from another sweep).
 """
 
 from __future__ import annotations
 
 import fcntl
+import itertools
 import json
 import os
+import re
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, overload
@@ -31,6 +37,7 @@ import polars as pl
 
 from synstand import _core
 from synstand._util.atomic import atomic_write, write_json, write_text
+from synstand._util.files import sha256_file
 from synstand._util.provenance import versions
 from synstand.errors import SynstandError
 from synstand.model import Model
@@ -55,6 +62,11 @@ FALL_DTYPE = pl.Enum(FALL_DIRECTIONS)
 DEFAULT_CHUNK_SIZE = 512
 #: The libraries versions.json lists.
 VERSION_DISTRIBUTIONS = ("polars", "numpy", "scipy")
+
+
+_PART_NAME = re.compile(r"part-(\d{6,})\.parquet")
+#: The most missing chunks `info` lists (it counts them all).
+MAX_LISTED_CHUNKS = 10_000
 
 
 def part_path(out: Path, chunk: int) -> Path:
@@ -98,14 +110,111 @@ def traj_frame(tr: Mapping[str, Any]) -> pl.DataFrame:
     return pl.DataFrame(cols)
 
 
-def write_part(out: Path, chunk: int, df: pl.DataFrame) -> None:
-    """A chunk's summary rows → parts/part-NNNNNN.parquet, atomically (its presence marks the chunk done)."""
-    atomic_write(part_path(out, chunk), lambda p: df.write_parquet(p))
+def entry_path(out: Path, chunk: int) -> Path:
+    """entries/part-NNNNNN.json: chunk `chunk`'s manifest entry (sweep id, point range, row
+    count, size and sha256 of its part and trajectories files)."""
+    return out / "entries" / f"part-{chunk:06d}.json"
 
 
-def write_trajectories(out: Path, chunk: int, tf: pl.DataFrame) -> None:
-    """A chunk's selected trajectories → trajectories/traj-NNNNNN.parquet, atomically."""
-    atomic_write(traj_path(out, chunk), lambda p: tf.write_parquet(p))
+def _file_facts(path: Path, rows: int) -> dict[str, Any]:
+    return {"rows": rows, "bytes": path.stat().st_size, "sha256": sha256_file(path)}
+
+
+def write_chunk(
+    out: Path, chunk: int, sweep_id: str, points: tuple[int, int], df: pl.DataFrame, tf: pl.DataFrame | None
+) -> None:
+    """A chunk's files, each atomically: its trajectories (if any), then its manifest entry
+    (with both files' hashes), then its part, whose presence marks the chunk done."""
+    entry: dict[str, Any] = {"sweep_id": sweep_id, "chunk": chunk, "points": list(points)}
+    entry["trajectories"] = None
+
+    def traj(p: Path) -> None:
+        tf.write_parquet(p)  # type: ignore[union-attr]
+        entry["trajectories"] = _file_facts(p, tf.height)  # type: ignore[union-attr]
+
+    def part(p: Path) -> None:
+        df.write_parquet(p)
+        entry["part"] = _file_facts(p, df.height)
+        write_json(entry_path(out, chunk), entry)
+
+    entry_path(out, chunk).parent.mkdir(exist_ok=True)  # (a folder of an older synstand has none)
+    if tf is not None:
+        atomic_write(traj_path(out, chunk), traj)
+    atomic_write(part_path(out, chunk), part)
+
+
+def chunk_points(manifest: Mapping[str, Any], chunk: int) -> tuple[int, int]:
+    """The point range [start, end) of chunk `chunk`."""
+    cs, n = manifest["chunk_size"], manifest["n_points"]
+    return chunk * cs, min((chunk + 1) * cs, n)
+
+
+def _facts_differ(path: Path, facts: Mapping[str, Any] | None) -> str | None:
+    if facts is None:
+        return f"{path.name} is not in the chunk's manifest entry" if path.exists() else None
+    if not path.is_file():
+        return f"{path.name} is missing"
+    if path.stat().st_size != facts.get("bytes") or sha256_file(path) != facts.get("sha256"):
+        return f"{path.name}'s content differs from the one written (damaged or replaced)"
+    return None
+
+
+def check_chunk(out: Path, manifest: Mapping[str, Any], chunk: int) -> str | None:
+    """What is wrong with a stored chunk, in words (None: it is the one this sweep wrote).
+
+    With a manifest entry (entries/part-NNNNNN.json): the entry is this sweep's and this chunk's,
+    and the part's and trajectories' sizes and sha256 are those recorded. A sweep folder written
+    before entries existed (its sweep.json has no "part_entries") has no hashes: its parts are
+    checked by their content (readable, the chunk's point range exactly)."""
+    start, end = chunk_points(manifest, chunk)
+    part = part_path(out, chunk)
+    try:
+        entry = json.loads(entry_path(out, chunk).read_text())
+    except FileNotFoundError:
+        if manifest.get("part_entries"):
+            return "it has no manifest entry (not written by this sweep)"
+        return _check_by_content(part, chunk, start, end)
+    except (OSError, ValueError):
+        return f"its manifest entry {entry_path(out, chunk).name} is unreadable"
+    if not isinstance(entry, dict) or entry.get("sweep_id") != manifest["sweep_id"]:
+        return "its manifest entry is of another sweep"
+    if entry.get("chunk") != chunk or entry.get("points") != [start, end]:
+        return f"its manifest entry is of points {entry.get('points')}, not chunk {chunk}'s [{start}, {end})"
+    part_facts = entry.get("part")
+    if not isinstance(part_facts, dict) or part_facts.get("rows") != end - start:
+        return "its manifest entry records the wrong row count"
+    return _facts_differ(part, part_facts) or _facts_differ(traj_path(out, chunk), entry.get("trajectories"))
+
+
+def _check_by_content(part: Path, chunk: int, start: int, end: int) -> str | None:
+    try:
+        idx = pl.read_parquet(part, columns=["point_index"])["point_index"]
+    except Exception as e:  # polars raises several classes for a damaged file
+        return f"unreadable ({type(e).__name__})"
+    if idx.len() != end - start or not idx.equals(pl.Series("point_index", range(start, end), pl.UInt64)):
+        return f"it does not hold exactly chunk {chunk}'s points [{start}, {end})"
+    return None
+
+
+def damaged_chunks(out: Path, manifest: Mapping[str, Any], chunks: set[int]) -> dict[int, str]:
+    """{chunk: what is wrong} of the stored `chunks` that `check_chunk` refuses."""
+    found = {}
+    for c in sorted(chunks):
+        problem = check_chunk(out, manifest, c)
+        if problem is not None:
+            found[c] = problem
+    return found
+
+
+def set_aside(out: Path, chunk: int) -> list[Path]:
+    """Rename a refused chunk's files to *.refused (kept, never read again); their new paths."""
+    moved = []
+    for p in (part_path(out, chunk), traj_path(out, chunk), entry_path(out, chunk)):
+        if p.exists():
+            q = p.with_name(p.name + ".refused")
+            os.replace(p, q)
+            moved.append(q)
+    return moved
 
 
 class DirectoryLock:
@@ -134,7 +243,16 @@ class DirectoryLock:
 
 #: What `prepare` writes before sweep.json (which it writes last): a directory holding only
 #: these (e.g. after a kill during set-up) is ours and is set up afresh.
-_SETUP_NAMES = {".lock", "spec.toml", "plan.json", "model.json", "versions.json", "parts", "trajectories"}
+_SETUP_NAMES = {
+    ".lock",
+    "spec.toml",
+    "plan.json",
+    "model.json",
+    "versions.json",
+    "parts",
+    "trajectories",
+    "entries",
+}
 
 
 def is_foreign(out: Path) -> bool:
@@ -201,9 +319,12 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
         "engine_version": _core.ENGINE_VERSION,
         "model_digest": plan["model_digest"],
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        # Every part has a manifest entry entries/part-NNNNNN.json (point range, rows, sha256).
+        "part_entries": 1,
     }
     (out / "parts").mkdir(parents=True, exist_ok=True)
     (out / "trajectories").mkdir(exist_ok=True)
+    (out / "entries").mkdir(exist_ok=True)
     write_text(out / "spec.toml", spec.text)
     write_json(out / "plan.json", plan)
     write_json(out / "model.json", model_record(model, plan))
@@ -215,7 +336,7 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
 def clean_temps(out: Path) -> int:
     """Remove temporary files left by an interrupted run; returns how many."""
     n = 0
-    for d in (out / "parts", out / "trajectories"):
+    for d in (out / "parts", out / "trajectories", out / "entries"):
         if d.is_dir():
             for f in d.glob(".*.tmp"):
                 f.unlink(missing_ok=True)
@@ -224,9 +345,17 @@ def clean_temps(out: Path) -> int:
 
 
 def done_chunks(out: str | Path, n_chunks: int) -> set[int]:
-    """The chunks whose part is stored."""
-    out = Path(out)
-    return {c for c in range(n_chunks) if part_path(out, c).exists()}
+    """The chunks whose part is stored (from the parts folder's listing: a sweep of 10⁹ chunks
+    with a few done costs a few names, not 10⁹ look-ups)."""
+    parts = Path(out) / "parts"
+    if not parts.is_dir():
+        return set()
+    done = set()
+    for f in os.scandir(parts):
+        m = _PART_NAME.fullmatch(f.name)
+        if m and int(m[1]) < n_chunks and f.name == part_path(Path(out), int(m[1])).name:
+            done.add(int(m[1]))
+    return done
 
 
 def read_manifest(d: Path) -> dict:
@@ -239,15 +368,22 @@ def read_manifest(d: Path) -> dict:
         raise SynstandError(f"{d}/sweep.json: unreadable ({e})") from None
 
 
+def missing_chunks(n_chunks: int, done: set[int]) -> Iterator[int]:
+    """The chunks not in `done`, in order, lazily."""
+    return (c for c in range(n_chunks) if c not in done)
+
+
 def info(dir: str | Path) -> dict[str, Any]:
-    """The manifest plus progress: chunks done / missing."""
+    """The manifest plus progress: chunks done, how many are missing (`n_missing_chunks`) and
+    which (`missing_chunks`: all of them, or the first `MAX_LISTED_CHUNKS` of a larger sweep)."""
     d = Path(dir)
     m = read_manifest(d)
     done = done_chunks(d, m["n_chunks"])
     return m | {
         "chunks_done": len(done),
         "complete": len(done) == m["n_chunks"],
-        "missing_chunks": sorted(set(range(m["n_chunks"])) - done),
+        "n_missing_chunks": m["n_chunks"] - len(done),
+        "missing_chunks": list(itertools.islice(missing_chunks(m["n_chunks"], done), MAX_LISTED_CHUNKS)),
     }
 
 
@@ -257,12 +393,38 @@ def _scan(
     """The parquet files `folder/pattern` of a sweep directory, sorted by `sort`; `missing` (with the
     directory in front) is the error when there are none."""
     d = Path(dir)
-    read_manifest(d)
+    manifest = read_manifest(d)
     files = sorted((d / folder).glob(pattern))
     if not files:
         raise SynstandError(f"{d}: {missing}")
+    _verify(d, manifest, files)
     lf = pl.scan_parquet(files).sort(*sort)
-    return lf if lazy else lf.collect()
+    if lazy:
+        return lf
+    try:
+        return lf.collect()
+    except Exception as e:  # a file changed after it was verified, or polars cannot read it
+        raise SynstandError(f"{d}: cannot read its {folder} ({str(e).splitlines()[0]})") from None
+
+
+def _verify(d: Path, manifest: Mapping[str, Any], files: list[Path]) -> None:
+    """Refuse (naming it) the first stored file whose chunk `check_chunk` refuses."""
+    n_chunks = manifest["n_chunks"]
+    for f in files:
+        m = re.fullmatch(r"(?:part|traj)-(\d{6,})\.parquet", f.name)
+        chunk = int(m[1]) if m else -1
+        if not 0 <= chunk < n_chunks:
+            raise SynstandError(
+                f"{f}: not a part of this sweep (it has chunks 0..{n_chunks - 1}); move it out of {d}"
+            )
+        if f.parent.name == "trajectories" and not part_path(d, chunk).exists():
+            continue  # the chunk is unfinished: its part is not written yet
+        problem = check_chunk(d, manifest, chunk)
+        if problem is not None:
+            raise SynstandError(
+                f"{part_path(d, chunk)}: damaged or foreign sweep part: {problem}; re-run `synstand sweep "
+                f"SPEC --out {d}` to recompute it (the refused files are kept as *.refused)"
+            )
 
 
 @overload

@@ -34,6 +34,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
+from synstand._util.atomic import write_text
+from synstand._util.files import read_text_bounded, sha256_file
 from synstand.model import Model
 from synstand.simulate import Result
 from synstand.viz.blueprints import blueprint_multi, blueprint_single
@@ -121,12 +123,22 @@ class _Recording:
         self.rec.send_recording_name(name)
 
     def close(self, ok: bool) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
-        if ok:
-            os.replace(self.tmp, self.path)
-        else:
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+            if ok:
+                if not self.tmp.is_file():  # the writer could not create it (read-only, full)
+                    raise OSError(f"{self.path}: cannot write the recording in {self.path.parent}")
+                # The content hash beside it (`sha256sum -c` format), read by `check_rrd`.
+                write_text(hash_path(self.path), f"{sha256_file(self.tmp)}  {self.path.name}\n")
+                os.replace(self.tmp, self.path)
+        finally:
             self.tmp.unlink(missing_ok=True)
+
+
+def hash_path(rrd: Path) -> Path:
+    """X.rrd.sha256 beside X.rrd: the recording's sha256, written with it."""
+    return rrd.with_name(rrd.name + ".sha256")
 
 
 def write_run(
@@ -208,9 +220,10 @@ def write_runs(
 
 
 def check_rrd(path: str | Path) -> dict[str, Any]:
-    """Open `path` with Rerun's reader and read every chunk. Returns {"entities": sorted paths,
-    "chunks": count, "recordings": count}. Raises OSError / ValueError with a one-line message if
-    the file is missing, empty or not a readable recording."""
+    """Check the content hash written beside `path` (X.rrd.sha256, if there is one), open it
+    with Rerun's reader and read every chunk. Returns {"entities": sorted paths, "chunks": count,
+    "recordings": count, "hash": "verified" or "none beside it"}. Raises OSError / ValueError with
+    a one-line message if the file is missing, empty, altered or not a readable recording."""
     p = Path(path)
     if not p.exists():
         raise OSError(f"{p}: no such file")
@@ -218,6 +231,16 @@ def check_rrd(path: str | Path) -> dict[str, Any]:
         raise OSError(f"{p}: not a file")
     if p.stat().st_size == 0:
         raise ValueError(f"{p}: empty file, not a Rerun recording")
+    hp = hash_path(p)
+    hash_state = "none beside it"
+    if hp.is_file():
+        recorded = read_text_bounded(hp, "content hash", 4096).split()
+        if not recorded or recorded[0] != sha256_file(p):
+            raise ValueError(
+                f"{p}: its content differs from the hash written beside it ({hp.name}): altered "
+                "since it was written (or its writing was interrupted); regenerate it"
+            )
+        hash_state = "verified"
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # e.g. "no footer": the stream below decides
@@ -239,4 +262,4 @@ def check_rrd(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"{p}: not a readable Rerun recording ({msg})") from None
     if chunks == 0:
         raise ValueError(f"{p}: the recording holds no data")
-    return {"entities": sorted(entities), "chunks": chunks, "recordings": len(recs)}
+    return {"entities": sorted(entities), "chunks": chunks, "recordings": len(recs), "hash": hash_state}

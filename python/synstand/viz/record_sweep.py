@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -137,6 +138,32 @@ def _run_name_for(point: int, row: Mapping[str, Any], axes: Sequence[str]) -> st
     return safe_run_name(f"p{point:04d}_" + "_".join(parts))
 
 
+#: The most AND/OR operators of a --where condition: Polars' SQL planner takes time growing
+#: steeply with them (64: 0.05 s, 200: 0.7 s, 1000: 77 s measured); a list of values is one
+#: `IN (…)` (10,000 values: 0.06 s).
+MAX_WHERE_OPERATORS = 64
+#: The longest --where condition, characters.
+MAX_WHERE_CHARS = 64 << 10
+_QUOTED = re.compile(r"'(?:[^']|'')*'|\"(?:[^\"]|\"\")*\"")
+_BOOL_OP = re.compile(r"\b(?:AND|OR)\b", re.IGNORECASE)
+
+
+def check_where(where: str) -> None:
+    """Refuse a --where condition beyond `MAX_WHERE_CHARS` or `MAX_WHERE_OPERATORS` (a ValueError
+    naming the limit and the IN (…) form), before Polars plans it."""
+    if len(where) > MAX_WHERE_CHARS:
+        raise ValueError(
+            f"--where: {len(where)} characters exceed the limit of {MAX_WHERE_CHARS}: select fewer "
+            "rows, or filter the table with Polars first"
+        )
+    n_ops = len(_BOOL_OP.findall(_QUOTED.sub("''", where)))
+    if n_ops > MAX_WHERE_OPERATORS:
+        raise ValueError(
+            f"--where: {n_ops} AND/OR operators exceed the limit of {MAX_WHERE_OPERATORS}: write a "
+            "list of values as one IN (…), e.g. point_index IN (3, 17, 42)"
+        )
+
+
 @dataclass
 class SweepRecording:
     """What `record_sweep` wrote: path, rows matched and recorded, run names."""
@@ -175,6 +202,7 @@ def record_sweep(
 
     df = df.with_row_index("__row")
     if where is not None and where.strip():
+        check_where(where)
         try:
             cond = pl.sql_expr(where)
             sel = df.filter(cond)
