@@ -144,9 +144,7 @@ def test_an_older_folder_is_checked_by_content(clean, tmp_path):
     out = old_folder(ref, tmp_path)
     assert bits(sweep.load(out)) == bits(sweep.load(ref))  # intact: loads as before
     shutil.copyfile(sweep.part_path(out, 0), sweep.part_path(out, 1))
-    with pytest.raises(
-        SynstandError, match=r"part-000001.parquet: .*not hold exactly chunk 1's points"
-    ):
+    with pytest.raises(SynstandError, match=r"part-000001.parquet: .*not hold exactly chunk 1's points"):
         sweep.load(out)
     r = sweep.run(spec, out, threads=1)
     assert list(r.refused_chunks) == [1]

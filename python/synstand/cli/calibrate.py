@@ -8,7 +8,7 @@ import click
 from rich.console import Console
 
 from synstand import _core
-from synstand.cli._common import load_model, progress_bar
+from synstand.cli._common import FORCE_OPTION, check_output, load_model, progress_bar
 from synstand.study import calibrate as rule
 
 
@@ -54,6 +54,7 @@ def register(group: click.Group) -> None:
         default=None,
         help="search state saved after every generation; an existing one is resumed",
     )
+    @FORCE_OPTION
     def calibrate_cmd(
         model_path: str | None,
         synergies_path: str | None,
@@ -62,8 +63,12 @@ def register(group: click.Group) -> None:
         generations: int,
         threads: int,
         checkpoint: Path | None,
+        force: bool,
     ) -> None:
         """Derive the nominal synergies of the closed-loop model by the calibration rule."""
+        check_output(out, [model_path, synergies_path, checkpoint], force=force)
+        if checkpoint is not None:
+            check_output(checkpoint, [model_path, synergies_path], force=force, option="--checkpoint")
         model = load_model(model_path)
         if synergies_path:
             model = model.with_synergies(synergies_path)

@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.table import Table
 
 from synstand._core import MUSCLE_NAMES
-from synstand.cli._common import FINITE_FLOAT, progress_bar, stage_progress
+from synstand.cli._common import FINITE_FLOAT, FORCE_OPTION, check_output, progress_bar, stage_progress
 from synstand.data import extract, subject
 from synstand.data.extract import TrialsExtraction
 from synstand.data.synergy_file import read_synergy_toml
@@ -74,6 +74,7 @@ def subject_group() -> None:
     is_flag=True,
     help="EMG from the synergy drive itself, not its projection onto the motion's torques",
 )
+@FORCE_OPTION
 def generate_cmd(
     n_trials: int,
     seed: int,
@@ -81,8 +82,10 @@ def generate_cmd(
     model_path: str | None,
     syn_path: str | None,
     no_torque_consistency: bool,
+    force: bool,
 ) -> None:
     """Write TRIALS synthetic trials (C3D: markers 200 Hz, seat and feet plates, EMG 1 kHz) + ground truth."""
+    check_output(out, [model_path, syn_path], force=force)
     model = _model(model_path)
     if syn_path:
         model = model.with_synergies(syn_path)
@@ -136,13 +139,17 @@ def generate_cmd(
     help="keep the generated trials in this folder",
 )
 @MODEL_OPTION
+@FORCE_OPTION
 def synergies_cmd(
-    out: Path, n_trials: int, seed: int, restarts: int, keep: Path | None, model_path: str | None
+    out: Path, n_trials: int, seed: int, restarts: int, keep: Path | None, model_path: str | None, force: bool
 ) -> None:
     """Regenerate a synergy model from the reference subject: generate → extract, one seed.
 
     Same seed, same model → the same file, byte for byte. The trials are synthetic: the synergies
     are the pipeline's recovery of the model's own, not the paper's physiology."""
+    check_output(out, [model_path], force=force)
+    if keep is not None:
+        check_output(keep, [model_path, out], force=force, option="--keep")
     model = _model(model_path)
     truth = model if model_path is not None else subject.provisional_model(model)
     with tempfile.TemporaryDirectory() as tmp:
@@ -396,6 +403,7 @@ def _summary(ex: TrialsExtraction, out: Path) -> None:
     help="fit each temporal pattern as a constant floor (EMG baseline noise) + trapezoid and "
     "drive with the trapezoid, or fit the trapezoid alone",
 )
+@FORCE_OPTION
 def extract_cmd(
     trials,
     out: Path,
@@ -411,8 +419,10 @@ def extract_cmd(
     open_loop,
     muscle_scale,
     floor,
+    force,
 ) -> None:
     """Extract a synergy model from TRIALS (C3D) and write it as OUT."""
+    check_output(out, [*trials, mapping, model_path], force=force)
     model = _model(model_path)
     win = extract.DEFAULT_WINDOW_S if window is None else (float(window[0]), float(window[1]))
     if not win[0] < 0 < win[1]:

@@ -18,7 +18,7 @@ from typing import Any
 
 import click
 
-from synstand.cli._common import FINITE_FLOAT, load_model
+from synstand.cli._common import FINITE_FLOAT, FORCE_OPTION, check_output, load_model
 from synstand.model import Model
 from synstand.simulate import simulate, trajectory_frame
 from synstand.viz import record
@@ -156,8 +156,15 @@ STRIDE_OPTION = click.option(
 )
 @click.option("--name", default=None, help="Name of the run in the recording.")
 @STRIDE_OPTION
-def simulate_cmd(model_path, sets, shifts, scales, duration_s, rrd_path, out_path, name, stride) -> None:
+@FORCE_OPTION
+def simulate_cmd(
+    model_path, sets, shifts, scales, duration_s, rrd_path, out_path, name, stride, force
+) -> None:
     """Run one simulation; print its outcome; optionally record it (.rrd) or save it (parquet)."""
+    if out_path:
+        check_output(out_path, [model_path, rrd_path], force=force)
+    if rrd_path:
+        check_output(rrd_path, [model_path], force=force, option="--rrd")
     model = load_model(model_path)
     changes = parse_set(sets, model)
     if changes:
@@ -224,8 +231,10 @@ def simulate_cmd(model_path, sets, shifts, scales, duration_s, rrd_path, out_pat
     help="Re-simulate at most this many matching rows (in sweep order).",
 )
 @STRIDE_OPTION
-def record_cmd(sweep_dir, where, out_path, limit, stride) -> None:
+@FORCE_OPTION
+def record_cmd(sweep_dir, where, out_path, limit, stride, force) -> None:
     """Re-simulate a sweep's rows matching --where into one recording, with its strategy map."""
+    check_output(out_path, [sweep_dir], force=force, sweep=sweep_dir)
     r = record_sweep(sweep_dir, where, out_path, limit=limit, stride=stride)
     if r.n_matched > r.n_recorded:
         click.echo(

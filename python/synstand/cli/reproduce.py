@@ -8,7 +8,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from synstand.cli._common import progress_bar, stage_progress
+from synstand.cli._common import FORCE_OPTION, check_output, progress_bar, stage_progress
 from synstand.study import reproduce
 from synstand.study.metrics import SYNTHETIC_NOTE
 
@@ -49,11 +49,19 @@ from synstand.study.metrics import SYNTHETIC_NOTE
     "synergies are the nominal set",
 )
 @click.option("--no-record", is_flag=True, help="do not write the Rerun recordings")
+@FORCE_OPTION
 def reproduce_cmd(
-    trials_dir: Path | None, out: Path, quick: bool, seed: int, model_path: Path | None, no_record: bool
+    trials_dir: Path | None,
+    out: Path,
+    quick: bool,
+    seed: int,
+    model_path: Path | None,
+    no_record: bool,
+    force: bool,
 ) -> None:
     """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's
     claims checked."""
+    check_output(out, [trials_dir, model_path], force=force)
     con = Console()
     with progress_bar() as prog:
         cb = stage_progress(prog)

@@ -8,7 +8,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from synstand.cli._common import load_model
+from synstand.cli._common import FORCE_OPTION, check_output, load_model
 from synstand.study import boundaries as study_boundaries
 from synstand.study import fig8
 
@@ -61,13 +61,22 @@ def register(group: click.Group) -> None:
         help="also find the outcome-class boundaries along the axis (−200 … +200 ms, to 0.5 ms) and "
         "the paper's five points' distance to the nearest one",
     )
+    @FORCE_OPTION
     def fig8_cmd(
-        spec: str, out_dir: str, model_path: str | None, synergies: str | None, rrd: bool, boundaries: bool
+        spec: str,
+        out_dir: str,
+        model_path: str | None,
+        synergies: str | None,
+        rrd: bool,
+        boundaries: bool,
+        force: bool,
     ) -> None:
         """The paper's Figure 8 experiment: shift one synergy's onset, print label, strategy and CoM metrics.
 
-        Each run's trajectory is saved as OUT/fig8_<shift>.parquet; the table as OUT/fig8_summary.parquet.
+        Each run's trajectory is saved as OUT/fig8_<index>_<value><unit>.parquet (e.g.
+        fig8_1_-50ms.parquet); the table as OUT/fig8_summary.parquet.
         """
+        check_output(out_dir, [spec, model_path, synergies], force=force)
         res = fig8.run(fig8.spec_path(spec, out_dir), out_dir, model_path, synergies)
         key, model, rows, out = res.key, res.model, res.rows, res.out
         table = Table(

@@ -21,6 +21,7 @@ from rich.table import Table
 from rich.text import Text
 
 from synstand import _core, sweep
+from synstand.cli._common import FORCE_OPTION, check_output
 from synstand.errors import SynstandError
 from synstand.sweep import maps
 from synstand.viz import figures
@@ -133,6 +134,7 @@ def _print_summary(report, out: Path) -> None:
     help=f"Allow a sweep of more than {sweep.MAX_SWEEP_POINTS:,} points (run chunk by chunk; "
     "check its time with --dry-run first).",
 )
+@FORCE_OPTION
 def sweep_cmd(
     spec: Path,
     out: Path | None,
@@ -141,6 +143,7 @@ def sweep_cmd(
     dry_run: bool,
     dask_address: str | None,
     allow_large: bool,
+    force: bool,
 ) -> None:
     """Run the sweep SPEC (TOML) into --out DIR, resumably."""
     s = sweep.load_spec(spec)
@@ -163,6 +166,8 @@ def sweep_cmd(
         return
     if out is None:
         raise click.UsageError("--out DIR is required (unless --dry-run)")
+    if not (out / "sweep.json").is_file():  # (resuming: the folder is this sweep's)
+        check_output(out, [spec], force=force)  # not the spec, not inside another sweep's folder
     # The bar starts at the first progress report, i.e. once the directory checks passed.
     bar: dict = {}
 
@@ -233,6 +238,7 @@ def _parse_fix(values: tuple[str, ...]) -> dict[str, float]:
     default=None,
     help="PNG file (default DIR/map_<x>_<y>.png).",
 )
+@FORCE_OPTION
 def map_cmd(
     dir: Path,
     x: str,
@@ -242,8 +248,11 @@ def map_cmd(
     aggregate: bool,
     bins: int,
     out: Path | None,
+    force: bool,
 ) -> None:
     """Strategy map of a 2-D slice of the sweep in DIR, with summary tables."""
+    if out is not None:
+        check_output(out, [dir], force=force, sweep=dir)
     info = sweep.info(dir)
     df = sweep.load(dir)
     nominal = sweep.nominal_values(dir)

@@ -1,5 +1,6 @@
 """The paper's Fig. 8 experiment (`synstand fig8`): the one axis of a sweep spec (an onset shift),
-simulated point by point with full trajectories (OUT/fig8_<shift>.parquet), a summary table
+simulated point by point with full trajectories (OUT/fig8_<index>_<value><unit>.parquet, e.g.
+fig8_1_-50ms.parquet), a summary table
 (OUT/fig8_summary.parquet) and optionally one recording of every run (OUT/paper_fig8.rrd).
 
 The spec is read by the one spec parser (`synstand.sweep.spec`): its `[set]` and `sweep.model`
@@ -66,12 +67,44 @@ def axis(spec: Spec) -> tuple[str, list[float]]:
 
 
 def run_name(key: str, value: float) -> str:
-    """`d3_-50ms` for synergy 3's onset shift, else `<path>=<value>`."""
-    return (
-        f"d3_{value * 1000:+.0f}ms".replace("+", "")
-        if key == "synergy.3.onset_shift_s"
-        else f"{key}={value:g}"
-    )
+    """`d3_-50ms` for synergy 3's onset shift, else `<path>=<value>` (the value to 12 digits:
+    two values of an axis print alike only if they agree to 12 digits; `file_names` makes
+    them unique in any case)."""
+    if key == "synergy.3.onset_shift_s":
+        return f"d3_{_g(value * 1000)}ms"
+    return f"{key}={_g(value)}"
+
+
+def _g(x: float) -> str:
+    return f"{x + 0.0:.12g}"
+
+
+def value_label(value: float, unit: str) -> str:
+    """A file-name part for one axis value with its unit: seconds in ms (`-50ms`), dimensionless
+    values bare (`1.2`), other units after the value with `*`, `/`, `^` and spaces spelt out
+    (`0.45m`, `300N_m_per_rad`)."""
+    if unit == "s":
+        return f"{_g(value * 1000)}ms"
+    u = unit.split(" ")[0]
+    if u == "1":
+        return _g(value)
+    u = u.replace("*", "_").replace("/", "_per_").replace("^", "").replace("(", "").replace(")", "")
+    return f"{_g(value)}{u}"
+
+
+def file_names(key: str, values: list[float], model: Model) -> list[str]:
+    """OUT/fig8_<index>_<value with unit>.parquet for each value: unique by their index (two
+    values that print alike never overwrite each other), named in the axis's own unit."""
+    unit = next((p[2] for p in model.params() if p[0] == key), "1")
+    width = len(str(len(values) - 1))
+    return [f"fig8_{i:0{width}d}_{value_label(v, unit)}.parquet" for i, v in enumerate(values)]
+
+
+def _unique_run_names(key: str, values: list[float]) -> list[str]:
+    names = [run_name(key, v) for v in values]
+    if len(set(names)) < len(names):  # values alike to 12 digits: their index tells them apart
+        names = [f"{i}_{n}" for i, n in enumerate(names)]
+    return names
 
 
 def run(
@@ -95,10 +128,12 @@ def run(
     model.get(key)  # unknown path → a clear error before any run
     res = Fig8(key, model, Path(out))
     res.out.mkdir(parents=True, exist_ok=True)
-    for value in values:
+    files = file_names(key, values, model)
+    names = _unique_run_names(key, values)
+    for value, file, name in zip(values, files, names):
         m = model.replace({key: value})
         r = simulate(m, duration_s=duration)
-        trajectory_frame(r).write_parquet(res.out / f"fig8_{value * 1000:+.0f}ms.parquet")
+        trajectory_frame(r).write_parquet(res.out / file)
         o, mt = r.outcome, r.outcome.metrics
         res.rows.append(
             {
@@ -110,7 +145,7 @@ def run(
                 **{k: mt[k] for k in _core.METRIC_NAMES},
             }
         )
-        res.runs.append((run_name(key, value), m, r))
+        res.runs.append((name, m, r))
     pl.DataFrame(res.rows).write_parquet(res.out / "fig8_summary.parquet")
     return res
 
