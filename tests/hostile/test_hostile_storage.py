@@ -165,3 +165,35 @@ def test_view_check_verifies_the_recordings_content(model, tmp_path, capsys, mon
     hash_path(rrd).unlink()  # written elsewhere: the content cannot be verified, and it says so
     code, out, _ = run_cli(["view", str(rrd), "--check"], capsys, monkeypatch)
     assert "content hash: none beside it" in out
+
+
+def test_disk_full_while_writing_a_part_is_one_line_and_loses_nothing(clean, tmp_path, capsys, monkeypatch):
+    import errno
+
+    spec, ref = clean
+    out = copy(ref, tmp_path)
+    sweep.part_path(out, 2).unlink()  # chunk 2 to run again
+    real = pl.DataFrame.write_parquet
+
+    def full(self, file, *a, **k):
+        if "part-000002" in str(file):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(self, file, *a, **k)
+
+    monkeypatch.setattr(pl.DataFrame, "write_parquet", full)
+    code, _, err = run_cli(["sweep", str(spec), "--out", str(out), "--threads", "1"], capsys, monkeypatch)
+    errors = [line for line in err.splitlines() if line.startswith("error:")]  # (besides the bar)
+    assert code == 2 and "Traceback" not in err and len(errors) == 1 and errors[0] == err.splitlines()[-1]
+    assert "cannot write" in err and "part-000002.parquet" in err and "No space left" in err
+    assert not [f for f in (out / "parts").iterdir() if f.name.endswith(".tmp")]  # no temp file left
+    assert sweep.info(out)["chunks_done"] == 2  # what was stored stays
+    monkeypatch.setattr(pl.DataFrame, "write_parquet", real)
+    sweep.run(spec, out, threads=1)
+    assert bits(sweep.load(out)) == bits(sweep.load(ref))
+
+
+def test_a_huge_trajectory_stride_is_no_error(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC.replace("stride = 50", "stride = 1000000000000000000000"))
+    sweep.run(spec, tmp_path / "o", threads=1)  # keeps the first and last row of each trajectory
+    assert sweep.load_trajectories(tmp_path / "o").group_by("point_index").len()["len"].to_list() == [2, 2]

@@ -42,6 +42,9 @@ def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
         if _CRASH_BEFORE_RENAME and _CRASH_BEFORE_RENAME == path.name:  # crash tests only
             os.kill(os.getpid(), signal.SIGKILL)
         os.replace(tmp, path)
+    except OSError as e:  # disk full, read-only, …: one line naming the file, no temp file left
+        tmp.unlink(missing_ok=True)
+        raise OSError(e.errno, f"cannot write {path}: {e.strerror or e}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
