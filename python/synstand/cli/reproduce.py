@@ -8,7 +8,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from synstand.cli._common import progress_bar, stage_progress
+from synstand.cli._common import FORCE_OPTION, check_output, progress_bar, stage_progress
 from synstand.study import reproduce
 from synstand.study.metrics import SYNTHETIC_NOTE
 
@@ -56,6 +56,7 @@ from synstand.study.metrics import SYNTHETIC_NOTE
     help="Fig. 8 and its δ3 boundaries over issue 8's ensemble (default: on, off with --quick; "
     "≈ 1–2 min on 2 cores)",
 )
+@FORCE_OPTION
 def reproduce_cmd(
     trials_dir: Path | None,
     out: Path,
@@ -64,9 +65,11 @@ def reproduce_cmd(
     model_path: Path | None,
     no_record: bool,
     with_ensemble: bool | None,
+    force: bool,
 ) -> None:
     """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's
     claims checked."""
+    check_output(out, [trials_dir, model_path], force=force)
     con = Console()
     with progress_bar() as prog:
         cb = stage_progress(prog)
