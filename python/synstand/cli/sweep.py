@@ -255,11 +255,9 @@ def map_cmd(
     bins: int,
     out: Path | None,
     table: bool,
-) -> None:
-    """Strategy map of a 2-D slice of the sweep in DIR (PNG) and a short summary (--table: tables)."""
     force: bool,
 ) -> None:
-    """Strategy map of a 2-D slice of the sweep in DIR, with summary tables."""
+    """Strategy map of a 2-D slice of the sweep in DIR (PNG) and a short summary (--table: tables)."""
     if out is not None:
         check_output(out, [dir], force=force, sweep=dir)
     info = sweep.info(dir)

@@ -488,13 +488,9 @@ def _paper_in_facet(facet: str, fv: float, lab: str) -> bool:
 
 
 def _band_colour(cls: str) -> str:
-    label, _, rest = cls.partition("-")
-    strategy = rest.split("/")[0]
-    return (
-        STRATEGY_COLOURS[strategy]
-        if label == "stood_up" and strategy in STRATEGY_COLOURS
-        else LABEL_COLOURS[label.split("/")[0]]
-    )
+    """The `PALETTE` colour of a boundary class ("stood_up-momentum/stays_up", "fell_backward", …)."""
+    label, _, rest = cls.split("/")[0].partition("-")
+    return hex_colour(PALETTE.outcome(label, rest or None))
 
 
 def ensemble_bands(
@@ -521,14 +517,17 @@ def ensemble_bands(
     hi = max(s["to_ms"] for r in rows for s in r["segments"])
     ax.set_xlim(lo, hi)
     ax.set_xlabel("δ3, onset shift of synergy 3 (ms); dashed: the paper's five points")
+    legend_names = {
+        "stood_up/momentum": "stood up, momentum",
+        "stood_up/stabilisation": "stood up, stabilisation",
+        "fell_forward": "fell forward",
+        "fell_backward": "fell backward",
+        "unable_to_lift": "unable to lift",
+    }
     handles = [
-        Patch(color=LABEL_COLOURS["unable_to_lift"], label="unable to lift"),
-        Patch(color=LABEL_COLOURS["fell_backward"], label="fell backward"),
-        Patch(color=STRATEGY_COLOURS["momentum"], label="stood up, momentum"),
-        Patch(color=STRATEGY_COLOURS["stabilisation"], label="stood up, stabilisation"),
-        Patch(color=LABEL_COLOURS["fell_forward"], label="fell forward"),
-        Patch(facecolor="white", edgecolor="black", hatch="////", label="stays up to the horizon"),
+        Patch(color=hex_colour(PALETTE.outcome(*k.split("/", 1))), label=v) for k, v in legend_names.items()
     ]
+    handles.append(Patch(facecolor="white", edgecolor="black", hatch="////", label="stays up to the horizon"))
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8)
     ax.set_title(title or "Fig. 8 over the ensemble (✓/✗: the paper's pattern at its five points)")
     fig.tight_layout(rect=(0, 0.8 / fig.get_figheight(), 1, 1))
