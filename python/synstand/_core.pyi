@@ -19,6 +19,7 @@ __all__ = [
     "LABEL_NAMES",
     "STRATEGY_NAMES",
     "FALL_DIRECTIONS",
+    "STOP_REASONS",
     "SynstandError",
     "ENGINE_VERSION",
     "JOINT_NAMES",
@@ -42,6 +43,7 @@ METRIC_NAMES: list[str]
 LABEL_NAMES: list[str]
 STRATEGY_NAMES: list[str]
 FALL_DIRECTIONS: list[str]
+STOP_REASONS: list[str]
 SWITCH_PATHS: list[str]
 VARIANTS: list[str]
 MAX_THREADS: int

@@ -75,11 +75,16 @@ class Outcome:
     stays_up: bool
     fall_direction: str  # forward | backward | down | "" (after success; not part of the label)
     metrics: dict[str, float] = field(default_factory=dict)
+    #: Why the run ended (`_core.STOP_REASONS`): horizon | diverged | body_contact | later_fall |
+    #: unrecoverable_exit | success; its time is metrics["end_time_s"].
+    stop_reason: str = "horizon"
 
     @classmethod
     def from_dict(cls, d: dict) -> Outcome:
         """From the core's outcome dict."""
-        return cls(d["label"], d["strategy"], d["stays_up"], d["fall_direction"], dict(d["metrics"]))
+        return cls(
+            d["label"], d["strategy"], d["stays_up"], d["fall_direction"], dict(d["metrics"]), d["stop_reason"]
+        )
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,45 @@ impl Strategy {
     }
 }
 
+/// Why a run ended (issue 15). Only `Horizon`, `Diverged` and `BodyContact` happen with the
+/// default switches; the others are the opt-in early stops of `outcome.*`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// Ran to the end of its duration.
+    Horizon,
+    /// A non-finite or runaway state (`diverged`).
+    Diverged,
+    /// A body point at the floor or in the chair (`outcome.stop_at_body_contact`).
+    BodyContact,
+    /// A fall after success (`outcome.early_stop`).
+    LaterFall,
+    /// An exit before success with no recovery possible (`outcome.stop_at_unrecoverable_exit`).
+    UnrecoverableExit,
+    /// Success with the strategy decided, `stays_up` not asked for (`outcome.stays_up_needed`).
+    Success,
+}
+
+impl StopReason {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            StopReason::Horizon => "horizon",
+            StopReason::Diverged => "diverged",
+            StopReason::BodyContact => "body_contact",
+            StopReason::LaterFall => "later_fall",
+            StopReason::UnrecoverableExit => "unrecoverable_exit",
+            StopReason::Success => "success",
+        }
+    }
+    pub const ALL: [StopReason; 6] = [
+        StopReason::Horizon,
+        StopReason::Diverged,
+        StopReason::BodyContact,
+        StopReason::LaterFall,
+        StopReason::UnrecoverableExit,
+        StopReason::Success,
+    ];
+}
+
 /// One recorded sample, as the tracker sees it.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Sample {
@@ -125,6 +164,9 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
 ];
 pub const N_METRICS: usize = 48;
 
+/// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
+pub const NO_RECOVERY_HOLD_S: f64 = 0.05;
+
 /// After success, stance metrics skip this long (the settling of the rise itself).
 pub const STANCE_SETTLE_S: f64 = 1.0;
 
@@ -137,6 +179,8 @@ pub struct Outcome {
     /// "forward", "backward", "down" (collapse) or "" (no later fall).
     pub fall_direction: &'static str,
     pub metrics: [f64; N_METRICS],
+    /// Why the run ended (its time is `end_time_s`).
+    pub stop: StopReason,
 }
 
 impl Outcome {
@@ -182,6 +226,10 @@ pub struct Tracker {
     body_down: Option<f64>,
     tracking_sq: f64,
     tracking_time: f64,
+    stop: StopReason,
+    /// Since when the CoM, after an exit before success, has been outside on the exit side,
+    /// moving away and down (reset when any of these stops holding).
+    falling_out_since: Option<f64>,
 }
 
 impl Tracker {
@@ -219,6 +267,8 @@ impl Tracker {
             body_down: None,
             tracking_sq: 0.0,
             tracking_time: 0.0,
+            stop: StopReason::Horizon,
+            falling_out_since: None,
         }
     }
 
@@ -268,6 +318,19 @@ impl Tracker {
             self.exit = Some((s.t, dir));
         }
         self.was_inside = inside;
+        if let (Some((_, dir)), None, true) = (self.exit, self.success, dt > 0.0) {
+            // The CoM's velocity as the backward difference over the step.
+            let (vx, vy) = ((x - self.last.com.x) / dt, (y - self.last.com.y) / dt);
+            let out_away = match dir {
+                Label::FellForward => x > self.c.support_x_max_m && vx > 0.0,
+                _ => x < self.c.support_x_min_m && vx < 0.0,
+            };
+            if out_away && vy < 0.0 {
+                self.falling_out_since.get_or_insert(s.t);
+            } else {
+                self.falling_out_since = None;
+            }
+        }
         self.max_com_y = self.max_com_y.max(y);
 
         for (k, tau) in [s.torque_muscle, s.torque_postural, s.torque_impedance, s.torque_intrinsic].iter().enumerate() {
@@ -320,6 +383,18 @@ impl Tracker {
 
     pub fn mark_diverged(&mut self) {
         self.diverged = true;
+        self.stop = StopReason::Diverged;
+    }
+
+    /// Record why the run ends (the simulation loop's stop tests).
+    pub fn mark_stop(&mut self, why: StopReason) {
+        self.stop = why;
+    }
+
+    /// Success reached and the strategy decided (lift-off seen): what a run that does not ask
+    /// for `stays_up` needs to know.
+    pub fn success_decided(&self) -> bool {
+        self.success.is_some() && self.lift_off.is_some()
     }
 
     /// When the CoM first reached η over the feet.
@@ -334,6 +409,31 @@ impl Tracker {
     /// Some point of the body went below the floor or into the chair: the run ends.
     pub fn body_down(&self) -> bool {
         self.body_down.is_some()
+    }
+
+    /// The opt-in early stops of issue 15 that apply now, if any (checked after every step).
+    pub fn decided(&self, c: &OutcomeCriteria) -> Option<StopReason> {
+        if c.stop_at_unrecoverable_exit && self.unrecoverable() {
+            Some(StopReason::UnrecoverableExit)
+        } else if !c.stays_up_needed && self.success_decided() {
+            Some(StopReason::Success)
+        } else {
+            None
+        }
+    }
+
+    /// No recovery is possible after an exit before success: the CoM has been outside the
+    /// support area on the side it left by, moving away from it and downward, for
+    /// [`NO_RECOVERY_HOLD_S`] without a break. Success needs the CoM back over the feet *and*
+    /// up at η; the runs that recover (MODEL.md's −100 ms run dips behind the feet) are still
+    /// rising or already coming back while outside. Not a theorem: a test proven on the bundled
+    /// sweeps (tests/sweep/test_early_stop.py: every label, strategy and stays_up unchanged;
+    /// in their recovering runs the CoM never moved away and down at once, not for 1 ms).
+    pub fn unrecoverable(&self) -> bool {
+        match (self.exit, self.falling_out_since, self.prev_t) {
+            (Some(_), Some(since), Some(t)) => self.success.is_none() && t - since >= NO_RECOVERY_HOLD_S,
+            _ => false,
+        }
     }
 
     /// Label and stays_up can no longer change. An exit before success does not settle the
@@ -415,13 +515,80 @@ impl Tracker {
             strategy,
             // A body that touched the floor or fell into the chair did not stay up, even where
             // its CoM never left the support area first.
-            stays_up: label == Label::StoodUp && self.later_fall.is_none() && self.body_down.is_none(),
+            // A run stopped at success has not followed the body: `stays_up` is not known and
+            // is never claimed.
+            stays_up: label == Label::StoodUp && self.later_fall.is_none() && self.body_down.is_none() && self.stop != StopReason::Success,
             fall_direction: match (self.later_fall, self.body_down, label) {
                 (Some(v), _, _) => v.1,
                 (None, Some(_), Label::StoodUp) => "down",
                 _ => "",
             },
             metrics: m,
+            stop: self.stop,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Model;
+
+    /// A CoM path sampled every 1 ms: seated (chair force), then off the seat along `path`.
+    fn track(path: impl Fn(f64) -> (f64, f64), until_s: f64) -> Tracker {
+        let m = Model::default();
+        let mut tr = Tracker::new(m.outcome, m.chair.height_m);
+        let n = (until_s / 1e-3).round() as usize;
+        for i in 0..=n {
+            let t = i as f64 * 1e-3;
+            let (x, y) = path(t);
+            tr.push(&Sample { t, com: Vec2::new(x, y), chair_fy: if t < 0.1 { 100.0 } else { 0.0 }, ..Default::default() });
+        }
+        tr
+    }
+
+    #[test]
+    fn falling_out_and_down_is_unrecoverable_after_the_hold() {
+        // Inside until 0.2 s, then forward out of the support area (x_max = 0.2 m) and down.
+        let path = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (0.21 + (t - 0.2), 0.8 - (t - 0.2)) };
+        assert!(!track(path, 0.2 + 0.8 * NO_RECOVERY_HOLD_S).unrecoverable());
+        let tr = track(path, 0.2 + 1.2 * NO_RECOVERY_HOLD_S);
+        assert!(tr.unrecoverable());
+        assert_eq!(tr.label(), Label::FellForward);
+    }
+
+    #[test]
+    fn rising_or_returning_outside_is_not() {
+        // Behind the heels (x_min = −0.1 m) but rising, then coming back: MODEL.md's recovery.
+        let rising = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (-0.11 - (t - 0.2), 0.8 + 0.1 * (t - 0.2)) };
+        assert!(!track(rising, 1.0).unrecoverable());
+        let back = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (-0.3 + 0.01 * (t - 0.2), 0.8 - (t - 0.2)) };
+        assert!(!track(back, 1.0).unrecoverable());
+        // A break in the fall restarts the hold.
+        let wobble = |t: f64| {
+            if t < 0.2 {
+                (0.0, 0.8)
+            } else {
+                let k = ((t - 0.2) / (0.5 * NO_RECOVERY_HOLD_S)) as i64;
+                (-0.11 - (t - 0.2), 0.8 + if k % 2 == 0 { -(t - 0.2) } else { 0.0 })
+            }
+        };
+        assert!(!track(wobble, 1.0).unrecoverable());
+    }
+
+    #[test]
+    fn decided_follows_the_switches() {
+        let mut c = Model::default().outcome;
+        let path = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (0.21 + (t - 0.2), 0.8 - (t - 0.2)) };
+        let tr = track(path, 0.5);
+        assert_eq!(tr.decided(&c), None, "off by default");
+        c.stop_at_unrecoverable_exit = true;
+        assert_eq!(tr.decided(&c), Some(StopReason::UnrecoverableExit));
+        // Success (η = 1 m over the feet) with lift-off seen: decided only if stays_up is not needed.
+        let up = track(|t: f64| (0.0, 0.8 + t), 0.5);
+        assert!(up.success_decided());
+        assert_eq!(up.decided(&c), None);
+        c.stays_up_needed = false;
+        assert_eq!(up.decided(&c), Some(StopReason::Success));
     }
 }

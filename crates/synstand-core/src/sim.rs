@@ -3,7 +3,7 @@
 use crate::forward::{dispatch, part, Control, Engine, Outputs, State, TimeInputs};
 use crate::integrator::rk4_step;
 use crate::model::{ComBody, Model, N_MUSCLES};
-use crate::outcome::{Outcome, Sample, Tracker};
+use crate::outcome::{Outcome, Sample, StopReason, Tracker};
 use crate::postural::DelayLine;
 use crate::reference;
 use crate::skeletal::Vec2;
@@ -245,9 +245,15 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
                 if m.outcome.stop_at_body_contact && tracker.body_down() {
                     // A fallen body: some point at the floor or inside the chair (contact
                     // the model does not simulate). The run ends here, the time recorded.
+                    tracker.mark_stop(StopReason::BodyContact);
                     break;
                 }
                 if m.outcome.early_stop && tracker.settled() {
+                    tracker.mark_stop(StopReason::LaterFall);
+                    break;
+                }
+                if let Some(why) = tracker.decided(&m.outcome) {
+                    tracker.mark_stop(why);
                     break;
                 }
             }

@@ -15,7 +15,7 @@
 use crate::error::{ModelError, Result};
 use crate::forward::Engine;
 use crate::model::{range_text, Model};
-use crate::outcome::{Label, Outcome, Strategy};
+use crate::outcome::{Label, Outcome, StopReason, Strategy};
 use crate::sim::simulate;
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
@@ -434,6 +434,11 @@ pub fn label_code(l: Label) -> u8 {
 
 pub fn strategy_code(s: Strategy) -> u8 {
     STRATEGIES.iter().position(|x| *x == s).expect("every strategy is listed") as u8
+}
+
+/// Code of a stop reason in sweep results (index into [`StopReason::ALL`]).
+pub fn stop_reason_code(s: StopReason) -> u8 {
+    StopReason::ALL.iter().position(|x| *x == s).expect("every stop reason is in StopReason::ALL") as u8
 }
 
 pub fn fall_direction_code(d: &str) -> u8 {

@@ -387,6 +387,7 @@ pub(crate) fn outcome_dict<'py>(py: Python<'py>, o: &Outcome) -> PyResult<Bound<
     d.set_item("strategy", o.strategy.as_str())?;
     d.set_item("stays_up", o.stays_up)?;
     d.set_item("fall_direction", o.fall_direction)?;
+    d.set_item("stop_reason", o.stop.as_str())?;
     let m = PyDict::new(py);
     for (n, v) in METRIC_NAMES.iter().zip(o.metrics.iter()) {
         m.set_item(*n, *v)?;

@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
-use synstand_core::outcome::{Label, METRIC_NAMES};
+use synstand_core::outcome::{Label, StopReason, METRIC_NAMES};
 use synstand_core::sweep::{self, Block, Plan, PointResult};
 
 use crate::{err, guard, PyModel};
@@ -83,6 +83,7 @@ impl PySweepEngine {
             "fall_direction",
             results.iter().map(|r| sweep::fall_direction_code(r.outcome.fall_direction)).collect::<Vec<u8>>().into_pyarray(py),
         )?;
+        d.set_item("stop_reason", results.iter().map(|r| sweep::stop_reason_code(r.outcome.stop)).collect::<Vec<u8>>().into_pyarray(py))?;
         let nm = METRIC_NAMES.len();
         let metrics: Vec<f64> = results.iter().flat_map(|r| r.outcome.metrics).collect();
         d.set_item("metrics", Array2::from_shape_vec((n, nm), metrics).map_err(|e| value_err(e.to_string()))?.into_pyarray(py))?;
@@ -259,5 +260,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("LABEL_NAMES", Label::ALL.iter().map(|l| l.as_str()).collect::<Vec<_>>())?;
     m.add("STRATEGY_NAMES", sweep::STRATEGIES.iter().map(|s| s.as_str()).collect::<Vec<_>>())?;
     m.add("FALL_DIRECTIONS", sweep::FALL_DIRECTIONS.to_vec())?;
+    m.add("STOP_REASONS", StopReason::ALL.iter().map(|s| s.as_str()).collect::<Vec<_>>())?;
     Ok(())
 }

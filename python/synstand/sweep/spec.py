@@ -8,6 +8,8 @@ Spec (TOML, see ``sweeps/``)::
     model = "../models/default.toml" # optional base model file (relative to the spec); default model
     seed = 0                         # optional: default seed of a random design
     chunk_size = 512                 # optional: points per chunk (one parquet part each)
+    early_stop = true                # optional: end each run once its outcome is decided
+    stays_up = false                 # optional: end it at success (stays_up not needed)
 
     [set]                            # optional: fixed changes of the base model
     "postural.delay_s" = 0.1
@@ -49,7 +51,13 @@ from synstand.model import Model
 #: Boolean model switches: swept as 0/1 (TOML true/false accepted). The core's one list.
 SWITCHES: tuple[str, ...] = tuple(_core.SWITCH_PATHS)
 
-_SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description"}
+_SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description", "early_stop", "stays_up"}
+
+#: The model switches behind the spec's [sweep] early_stop = true (issue 15): every stop that
+#: keeps each row's label, strategy and stays_up (tests/sweep/test_early_stop.py).
+EARLY_STOP_SWITCHES = {"outcome.early_stop": True, "outcome.stop_at_unrecoverable_exit": True}
+#: ... and behind [sweep] stays_up = false: the run ends at success (stays_up unknown, null).
+NO_STAYS_UP_SWITCHES = {"outcome.stays_up_needed": False}
 _DESIGN_KEYS = {"kind", "n", "seed"}
 _TRAJ_KEYS = {"points", "every", "stride"}
 _TOP_KEYS = {"sweep", "set", "axes", "design", "trajectories"}
@@ -194,6 +202,23 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
     if not isinstance(sets, dict):
         raise _err(f"{src}: set", 'expected a table of "dotted.path" = value')
     sets = dict(_flatten_axes(sets))
+    implied: dict[str, Any] = {}
+    for key, default, switches in (
+        ("early_stop", False, EARLY_STOP_SWITCHES),
+        ("stays_up", True, NO_STAYS_UP_SWITCHES),
+    ):
+        v = sw.get(key, default)
+        if not isinstance(v, bool):
+            raise _err(f"{src}: sweep.{key}", f"{v!r}: expected true or false")
+        if v != default:
+            implied |= switches
+    for k, v in implied.items():
+        if k in sets and sets[k] != v:
+            raise _err(
+                f'{src}: set."{k}"',
+                f"{sets[k]!r} contradicts [sweep] early_stop/stays_up (which set it to {v!r}): choose one",
+            )
+        sets[k] = v
     try:
         base = Model.from_toml(model_path) if model_path else Model.default()
     except SynstandError as e:

@@ -48,10 +48,12 @@ from synstand.sweep.spec import Spec, load_spec
 LABELS: list[str] = list(_core.LABEL_NAMES)
 STRATEGIES: list[str] = list(_core.STRATEGY_NAMES)
 FALL_DIRECTIONS: list[str] = list(_core.FALL_DIRECTIONS)
+STOP_REASONS: list[str] = list(_core.STOP_REASONS)
 METRICS: list[str] = list(_core.METRIC_NAMES)
 LABEL_DTYPE = pl.Enum(LABELS)
 STRATEGY_DTYPE = pl.Enum(STRATEGIES)
 FALL_DTYPE = pl.Enum(FALL_DIRECTIONS)
+STOP_DTYPE = pl.Enum(STOP_REASONS)
 DEFAULT_CHUNK_SIZE = 512
 #: The libraries versions.json lists.
 VERSION_DISTRIBUTIONS = ("polars", "numpy", "scipy")
@@ -80,7 +82,15 @@ def results_frame(result: Mapping[str, Any], paths: list[str], chunk: int) -> pl
         pl.Series("fall_direction", np.array(FALL_DIRECTIONS)[result["fall_direction"]], dtype=FALL_DTYPE),
     ]
     cols += [pl.Series(n, metrics[:, i], dtype=pl.Float64) for i, n in enumerate(METRICS)]
+    stop = np.array(STOP_REASONS)[result["stop_reason"]]
+    # Issue 15: why and when the run ended. A run stopped at success did not follow the body
+    # (the spec does not ask for stays_up): its stays_up is unknown, stored as null.
+    unknown = stop == "success"
+    if unknown.any():
+        cols[len(paths) + 3] = pl.Series("stays_up", np.where(unknown, None, result["stays_up"]), dtype=pl.Boolean)
     cols += [
+        pl.Series("stop_reason", stop, dtype=STOP_DTYPE),
+        pl.Series("stop_time_s", metrics[:, METRICS.index("end_time_s")], dtype=pl.Float64),
         pl.Series("run_id", result["run_id"], dtype=pl.String),
         pl.Series("chunk", np.full(len(result["point_index"]), chunk, dtype=np.uint32), dtype=pl.UInt32),
     ]

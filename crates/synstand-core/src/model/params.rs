@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 10] = [
+pub const SWITCH_PATHS: [&str; 12] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -29,6 +29,8 @@ pub const SWITCH_PATHS: [&str; 10] = [
     "stance.predictive",
     "stance.tone_follows_posture",
     "stance.handover",
+    "outcome.stop_at_unrecoverable_exit",
+    "outcome.stays_up_needed",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -202,7 +204,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -214,6 +216,8 @@ impl Model {
             (h, &mut self.stance.predictive),
             (i, &mut self.stance.tone_follows_posture),
             (j, &mut self.stance.handover),
+            (k, &mut self.outcome.stop_at_unrecoverable_exit),
+            (l, &mut self.outcome.stays_up_needed),
         ]
     }
 

@@ -304,6 +304,14 @@ pub struct OutcomeCriteria {
     /// reaches the floor or the chair (issue 7: the model has no contact there).
     #[serde(default = "yes")]
     pub stop_at_body_contact: bool,
+    /// Issue 15: end the run after a first exit from the support area before success once no
+    /// recovery is possible (`outcome::Tracker::unrecoverable`, proven on the bundled sweeps).
+    #[serde(default)]
+    pub stop_at_unrecoverable_exit: bool,
+    /// Issue 15: whether the run must follow the body after success (`stays_up`, later falls);
+    /// false ends it at success (once the strategy is decided) and leaves `stays_up` unknown.
+    #[serde(default = "yes")]
+    pub stays_up_needed: bool,
 }
 
 fn yes() -> bool {

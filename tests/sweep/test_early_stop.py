@@ -1,0 +1,85 @@
+"""Issue 15: early stopping keeps every run's outcome class (label, strategy, stays_up).
+
+Each bundled sweep (sweeps/*.toml) runs on a strided subset of its points twice: as the spec
+says, and with `[sweep] early_stop = true` (`outcome.early_stop` after a fall after success,
+`outcome.stop_at_unrecoverable_exit` after an exit before success with no recovery possible).
+Every class must be equal; the early runs must end no later, and some of them at an
+unrecoverable exit (else the test proves nothing). `stays_up = false` (the run ends at success)
+must keep label and strategy. The subsets are strided (every k-th point, about 300 per sweep)
+to keep the test within a minute on two cores; `tools/early_stop_savings.py` runs whole sweeps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from synstand import _core
+from synstand.sweep import load_spec
+from synstand.sweep.spec import EARLY_STOP_SWITCHES, NO_STAYS_UP_SWITCHES
+from synstand.sweep.store import METRICS, STOP_REASONS
+
+SWEEPS = sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml"))
+POINTS_PER_SWEEP = 300
+
+
+def _run(spec, changes: dict, idx: np.ndarray) -> dict:
+    m = spec.model().replace(changes) if changes else spec.model()
+    return _core.SweepEngine(m.core, spec.blocks, spec.duration_s, 2).run_indices(idx)
+
+
+def _subset(n: int) -> np.ndarray:
+    return np.arange(0, n, max(1, n // POINTS_PER_SWEEP), dtype=np.uint64)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
+def test_early_stop_keeps_every_class(path: Path) -> None:
+    spec = load_spec(path)
+    idx = _subset(spec.n_points)
+    full = _run(spec, {}, idx)
+    early = _run(spec, EARLY_STOP_SWITCHES, idx)
+    for k in ("label", "strategy", "stays_up", "fall_direction"):
+        np.testing.assert_array_equal(early[k], full[k], err_msg=f"{path.stem}: {k}")
+    end = METRICS.index("end_time_s")
+    assert np.all(early["metrics"][:, end] <= full["metrics"][:, end])
+    # The first exit from the support area and its time are what the label rests on.
+    exit_ = METRICS.index("exit_time_s")
+    np.testing.assert_array_equal(early["metrics"][:, exit_], full["metrics"][:, exit_])
+    stops = np.array(STOP_REASONS)[early["stop_reason"]]
+    if (full["label"] == _core.LABEL_NAMES.index("fell_forward")).any() or (
+        full["label"] == _core.LABEL_NAMES.index("fell_backward")
+    ).any():
+        assert (stops == "unrecoverable_exit").any(), path.stem
+
+
+def test_recovering_run_is_not_stopped() -> None:
+    """A run that leaves the support area backwards and still stands up: point 40 of
+    onset_d1_d3 (δ1 = −200 ms, δ3 = 0), whose CoM goes 0.2 m behind the heel edge."""
+    spec = load_spec(next(p for p in SWEEPS if p.stem == "onset_d1_d3"))
+    idx = np.array([40], dtype=np.uint64)
+    full = _run(spec, {}, idx)
+    early = _run(spec, EARLY_STOP_SWITCHES, idx)
+    assert np.isfinite(full["metrics"][0, METRICS.index("exit_time_s")])
+    assert _core.LABEL_NAMES[full["label"][0]] == "stood_up"
+    assert _core.LABEL_NAMES[early["label"][0]] == "stood_up"
+    assert STOP_REASONS[early["stop_reason"][0]] != "unrecoverable_exit"
+
+
+def test_stop_at_success_keeps_label_and_strategy() -> None:
+    spec = load_spec(next(p for p in SWEEPS if p.stem == "onset_d1_d3"))
+    idx = _subset(spec.n_points)[::4]
+    full = _run(spec, {}, idx)
+    short = _run(spec, EARLY_STOP_SWITCHES | NO_STAYS_UP_SWITCHES, idx)
+    np.testing.assert_array_equal(short["label"], full["label"])
+    np.testing.assert_array_equal(short["strategy"], full["strategy"])
+    stood = full["label"] == _core.LABEL_NAMES.index("stood_up")
+    assert stood.any()
+    stops = np.array(STOP_REASONS)[short["stop_reason"]]
+    assert (stops[stood] == "success").all()
+    # Stopped at success: never claims to stay up.
+    assert not short["stays_up"][stood].any()
+    end, succ = METRICS.index("end_time_s"), METRICS.index("success_time_s")
+    np.testing.assert_array_equal(short["metrics"][stood, end], full["metrics"][stood, succ])
