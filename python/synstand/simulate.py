@@ -83,7 +83,12 @@ class Outcome:
     def from_dict(cls, d: dict) -> Outcome:
         """From the core's outcome dict."""
         return cls(
-            d["label"], d["strategy"], d["stays_up"], d["fall_direction"], dict(d["metrics"]), d["stop_reason"]
+            d["label"],
+            d["strategy"],
+            d["stays_up"],
+            d["fall_direction"],
+            dict(d["metrics"]),
+            d["stop_reason"],
         )
 
 

@@ -23,6 +23,7 @@ from rich.text import Text
 from synstand import _core, sweep
 from synstand.errors import SynstandError
 from synstand.sweep import maps
+from synstand.sweep.spec import as_adaptive
 from synstand.viz import figures
 
 
@@ -122,6 +123,12 @@ def _print_summary(report, out: Path) -> None:
     "synstand build and DIR at the same path), or local:N one-thread worker processes. "
     "--threads is then unused.",
 )
+@click.option(
+    "--adaptive",
+    is_flag=True,
+    help='Run a grid SPEC as an adaptive map ([design] kind = "adaptive" with its defaults): a '
+    "coarse grid refined only where neighbours differ in outcome class.",
+)
 def sweep_cmd(
     spec: Path,
     out: Path | None,
@@ -129,9 +136,16 @@ def sweep_cmd(
     chunk_size: int | None,
     dry_run: bool,
     dask_address: str | None,
+    adaptive: bool,
 ) -> None:
     """Run the sweep SPEC (TOML) into --out DIR, resumably."""
     s = sweep.load_spec(spec)
+    if adaptive:
+        s = as_adaptive(s)
+    if dask_address is not None and s.design is not None and s.design["kind"] == "adaptive":
+        raise click.UsageError(
+            "--dask: an adaptive map runs on the local pool (its levels depend on each other)"
+        )
     if dry_run:
         est = sweep.estimate(s, threads)
         cs = chunk_size or s.chunk_size or sweep.DEFAULT_CHUNK_SIZE
@@ -225,7 +239,8 @@ def map_cmd(
 ) -> None:
     """Strategy map of a 2-D slice of the sweep in DIR, with summary tables."""
     info = sweep.info(dir)
-    df = sweep.load(dir)
+    # An adaptive map: its uniform cells filled from their corners (issue 15).
+    df = sweep.load_filled(dir) if info.get("design", {}).get("kind") == "adaptive" else sweep.load(dir)
     nominal = sweep.nominal_values(dir)
     sl = maps.make_slice(df, info["axes"], x, y, facet, _parse_fix(fix), aggregate, nominal, bins)
     if sl.cells.height == 0:

@@ -37,8 +37,10 @@ def make_plan(spec: Spec, model: Model) -> dict[str, Any]:
 
 
 def identity(plan: Mapping[str, Any]) -> dict[str, Any]:
-    """What decides the results: points, duration, the model's digest, the engine version."""
-    return {
+    """What decides the results: points, duration, the model's digest, the engine version (and
+    an adaptive map's design, which decides which points run)."""
+    adaptive = is_adaptive(plan)
+    return ({"design": plan["design"]} if adaptive else {}) | {
         k: plan[k]
         for k in (
             "blocks",
@@ -50,6 +52,25 @@ def identity(plan: Mapping[str, Any]) -> dict[str, Any]:
             "traj_stride",
         )
     }
+
+
+def is_adaptive(plan: Mapping[str, Any]) -> bool:
+    """Whether the plan is an adaptive map (issue 15), not a grid or a random design."""
+    d = plan.get("design")
+    return isinstance(d, Mapping) and d.get("kind") == "adaptive"
+
+
+def screen_engine_from_plan(plan: Mapping[str, Any], threads: int) -> _core.SweepEngine:
+    """An adaptive plan's engine at its screening step (`design.screen_dt_s`)."""
+    m = model_from_plan(plan).replace({"simulation.dt_s": plan["design"]["screen_dt_s"]})
+    return _core.SweepEngine(m.core, _blocks(plan), plan["duration_s"], threads)
+
+
+def _blocks(plan: Mapping[str, Any]) -> list[tuple[list[str], np.ndarray]]:
+    return [
+        (b["paths"], np.array(b["values"], dtype=np.float64).reshape(-1, len(b["paths"])))
+        for b in plan["blocks"]
+    ]
 
 
 def sweep_id(plan: Mapping[str, Any]) -> str:
@@ -75,11 +96,7 @@ def model_from_plan(plan: Mapping[str, Any]) -> Model:
 def engine_from_plan(plan: Mapping[str, Any], threads: int) -> _core.SweepEngine:
     """The sweep engine of a plan, on `threads` threads."""
     m = model_from_plan(plan)
-    blocks = [
-        (b["paths"], np.array(b["values"], dtype=np.float64).reshape(-1, len(b["paths"])))
-        for b in plan["blocks"]
-    ]
-    return _core.SweepEngine(m.core, blocks, plan["duration_s"], threads)
+    return _core.SweepEngine(m.core, _blocks(plan), plan["duration_s"], threads)
 
 
 def model_record(model: Model, plan: Mapping[str, Any]) -> dict[str, Any]:
@@ -108,6 +125,8 @@ def differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
         what.append(f"duration_s {old['duration_s']} → {new['duration_s']}")
     if old["model_digest"] != new["model_digest"]:
         what.append("the base model")
+    if is_adaptive(old) != is_adaptive(new) or (is_adaptive(old) and old["design"] != new["design"]):
+        what.append(f"the design {old.get('design')} → {new.get('design')}")
     if old["engine_version"] != new["engine_version"]:
         what.append(f"engine version {old['engine_version']} → {new['engine_version']}")
     if (old["traj_points"], old["traj_every"], old["traj_stride"]) != (

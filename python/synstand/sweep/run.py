@@ -16,9 +16,10 @@ import numpy as np
 import polars as pl
 
 from synstand import _core
+from synstand._util.atomic import write_json
 from synstand.errors import SynstandError
-from synstand.sweep import store
-from synstand.sweep.plan import engine_from_plan
+from synstand.sweep import adaptive, store
+from synstand.sweep.plan import engine_from_plan, is_adaptive, screen_engine_from_plan
 from synstand.sweep.plan import sweep_id as plan_id
 from synstand.sweep.spec import Spec, load_spec
 from synstand.sweep.store import (
@@ -180,6 +181,8 @@ def run(
         done_points = sum(min(cs, n - c * cs) for c in done)
         if progress:
             progress(done_points, n)
+        if is_adaptive(plan):
+            return _run_adaptive(plan, manifest, out, threads, progress)
         counts = {k: 0 for k in LABELS}
         t0 = time.perf_counter()
         points_run = 0
@@ -206,6 +209,113 @@ def run(
         elapsed = time.perf_counter() - t0
     return RunReport(
         out, manifest["name"], n, nc, len(done), len(todo), points_run, elapsed, counts, threads, backend
+    )
+
+
+def _run_adaptive(
+    plan: Mapping[str, Any],
+    manifest: Mapping[str, Any],
+    out: Path,
+    threads: int,
+    progress: Callable[[int, int], None] | None,
+) -> RunReport:
+    """Run (or resume) an adaptive map (`synstand.sweep.adaptive`). The schedule is replayed
+    from the stored parts: a chunk whose part exists is read (and must hold the points the
+    schedule gives it), any other is run and written."""
+    design = plan["design"]
+    cs, n = manifest["chunk_size"], manifest["n_points"]
+    engine = engine_from_plan(plan, threads)
+    engine.check()
+    screen = screen_engine_from_plan(plan, threads) if design["screen_dt_s"] is not None else None
+    steps = {False: float(store.base_model(out).get("simulation.dt_s")), True: design["screen_dt_s"]}
+    lat = adaptive.Lattice.for_grid([len(b["values"]) for b in plan["blocks"]], int(design["coarse_step"]))
+    paths = engine.axis_paths
+    state = {"chunk": 0, "read": 0, "ran": 0, "points": 0}
+    counts = {k: 0 for k in LABELS}
+    checked = False
+    t0 = time.perf_counter()
+
+    def run_batch(b: adaptive.Batch) -> np.ndarray:
+        nonlocal checked
+        codes = []
+        eng = screen if b.screened else engine
+        assert eng is not None
+        for k in range(0, len(b.points), cs):
+            pts = b.points[k : k + cs]
+            c = state["chunk"]
+            path = part_path(out, c)
+            if path.exists():
+                df = pl.read_parquet(path)
+                if (
+                    not np.array_equal(df["point_index"].to_numpy(), pts)
+                    or (df["step_s"] != steps[b.screened]).any()
+                ):
+                    raise SynstandError(
+                        f"{out}: part {c} does not hold the points this adaptive map schedules for it: "
+                        "the directory was changed by hand or by another engine; start a new directory"
+                    )
+                if not checked:
+                    again = _adaptive_frame(eng.run_indices(pts[:1]), paths, c, lat, steps[b.screened])
+                    if not _bitwise_equal(df.head(1).drop("chunk"), again.drop("chunk")):
+                        raise SynstandError(
+                            f"{out}: point {int(pts[0])} re-simulated now differs from its stored row: the "
+                            "engine's results changed since this map was started; start a new directory"
+                        )
+                    checked = True
+                state["read"] += 1
+            else:
+                df = _adaptive_frame(eng.run_indices(pts), paths, c, lat, steps[b.screened])
+                store.write_part(out, c, df)
+                state["ran"] += 1
+                for lab, m in df.group_by("label").len().iter_rows():
+                    counts[lab] += m
+            state["chunk"] += 1
+            state["points"] += len(pts)
+            if progress:
+                progress(min(state["points"], n), n)
+            codes.append(adaptive.class_codes(df))
+        return np.concatenate(codes)
+
+    adaptive.schedule(lat, int(design["margin"]), screen is not None, run_batch)
+    elapsed = time.perf_counter() - t0
+    rows = store.load(out)
+    assert isinstance(rows, pl.DataFrame)
+    every = pl.concat([pl.read_parquet(part_path(out, c)) for c in range(state["chunk"])])
+    report = {
+        "complete": True,
+        "n_chunks": state["chunk"],
+        "points_run": rows.height,
+        "runs": every.height,
+        "runs_screened": int((every["step_s"] != steps[False]).sum()),
+        "runs_per_level": {str(k): v for k, v in every.group_by("level").len().sort("level").iter_rows()},
+        "simulated_s": float(every["stop_time_s"].sum()),
+        "rk4_steps": int((every["stop_time_s"] / every["step_s"]).round().sum()),
+    }
+    write_json(out / store.ADAPTIVE_REPORT, report)
+    return RunReport(
+        out,
+        manifest["name"],
+        n,
+        state["chunk"],
+        state["read"],
+        state["ran"],
+        sum(counts.values()),
+        elapsed,
+        counts,
+        threads,
+        f"local, {threads} thread{'s' if threads > 1 else ''}, adaptive",
+    )
+
+
+def _adaptive_frame(
+    result: Mapping[str, Any], paths: list[str], chunk: int, lat: adaptive.Lattice, step_s: float
+) -> pl.DataFrame:
+    """An adaptive chunk's rows: the grid's columns, then the point's level and the RK4 step."""
+    df = results_frame(result, paths, chunk)
+    pts = np.asarray(result["point_index"], dtype=np.uint64)
+    return df.with_columns(
+        pl.Series("level", adaptive.levels_of(lat, pts), dtype=pl.UInt8),
+        pl.Series("step_s", np.full(len(pts), step_s), dtype=pl.Float64),
     )
 
 

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +59,10 @@ EARLY_STOP_SWITCHES = {"outcome.early_stop": True, "outcome.stop_at_unrecoverabl
 #: ... and behind [sweep] stays_up = false: the run ends at success (stays_up unknown, null).
 NO_STAYS_UP_SWITCHES = {"outcome.stays_up_needed": False}
 _DESIGN_KEYS = {"kind", "n", "seed"}
+_ADAPTIVE_KEYS = {"kind", "coarse_step", "screen_dt_s", "margin"}
+#: An adaptive map's defaults: coarsest lattice every 16th grid value (each axis keeps ≥ 5
+#: nodes), the neighbours of a mixed cell refined too, no screening.
+ADAPTIVE_DEFAULTS: dict[str, Any] = {"kind": "adaptive", "coarse_step": 16, "screen_dt_s": None, "margin": 1}
 _TRAJ_KEYS = {"points", "every", "stride"}
 _TOP_KEYS = {"sweep", "set", "axes", "design", "trajectories"}
 
@@ -302,7 +306,15 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             )
 
     design = doc.get("design")
-    if random_axes:
+    if isinstance(design, dict) and design.get("kind") == "adaptive":
+        if random_axes:
+            raise _err(
+                f"{src}: design.kind",
+                f'"adaptive" refines a grid: the random axes {[a[0] for a in random_axes]} need '
+                '"sobol" or "lhs"',
+            )
+        design = adaptive_design(design, base, f"{src}: design")
+    elif random_axes:
         if not isinstance(design, dict):
             raise _err(
                 f"{src}: design",
@@ -333,7 +345,9 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         blocks.append(([a[0] for a in random_axes], _design(kind, n, dseed, random_axes)))
         design = {"kind": kind, "n": n, "seed": dseed}
     elif design is not None:
-        raise _err(f"{src}: design", "given, but no axis is a random {min, max} axis")
+        raise _err(
+            f"{src}: design", 'given, but no axis is a random {min, max} axis (and kind is not "adaptive")'
+        )
 
     tr = doc.get("trajectories", {})
     if not isinstance(tr, dict):
@@ -352,6 +366,10 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
                 f"{src}: trajectories.points[{i}]",
                 f"{x} is out of range: the sweep has {n_points} points (0..{n_points - 1})",
             )
+    if tr and design is not None and design["kind"] == "adaptive":
+        raise _err(
+            f"{src}: trajectories", "not available for an adaptive map (its points are chosen as it runs)"
+        )
     every = _int(f"{src}: trajectories.every", tr["every"], 1) if "every" in tr else None
     stride = _int(f"{src}: trajectories.stride", tr.get("stride", 10), 1)
 
@@ -370,6 +388,45 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         traj_every=every,
         traj_stride=stride,
     )
+
+
+def adaptive_design(table: Mapping[str, Any], model: Model, where: str = "design") -> dict[str, Any]:
+    """A validated adaptive [design] table, the defaults filled in."""
+    for k in table:
+        if k not in _ADAPTIVE_KEYS:
+            raise _err(f"{where}.{k}", f"unknown key for an adaptive map: allowed {sorted(_ADAPTIVE_KEYS)}")
+    d = ADAPTIVE_DEFAULTS | dict(table)
+    step = _int(f"{where}.coarse_step", d["coarse_step"], 1)
+    if step & (step - 1):
+        raise _err(
+            f"{where}.coarse_step", f"{step}: expected a power of 2 (grid values between coarse nodes)"
+        )
+    margin = _int(f"{where}.margin", d["margin"], 0)
+    if margin > 4:
+        raise _err(f"{where}.margin", f"{margin} is out of range: allowed 0..=4 cells")
+    dt = d["screen_dt_s"]
+    if dt is not None:
+        model_dt = model.get("simulation.dt_s")
+        if not _is_num(dt) or not math.isfinite(dt) or not model_dt < dt <= 0.01:
+            raise _err(
+                f"{where}.screen_dt_s",
+                f"{dt!r} is out of range: allowed a step in ({model_dt}, 0.01] s, larger than the model's",
+            )
+        dt = float(dt)
+    return {"kind": "adaptive", "coarse_step": step, "screen_dt_s": dt, "margin": margin}
+
+
+def as_adaptive(spec: Spec) -> Spec:
+    """The grid spec `spec` as an adaptive map with the default design (`synstand sweep
+    --adaptive`); an adaptive spec unchanged."""
+    if spec.design is not None and spec.design["kind"] == "adaptive":
+        return spec
+    where = str(spec.path) if spec.path else "<spec>"
+    if spec.design is not None:
+        raise _err(f"{where}: design.kind", f"--adaptive refines a grid, not a {spec.design['kind']} design")
+    if spec.traj_points or spec.traj_every:
+        raise _err(f"{where}: trajectories", "not available for an adaptive map")
+    return replace(spec, design=dict(ADAPTIVE_DEFAULTS))
 
 
 def _linspace(a: float, b: float, num: int) -> np.ndarray:

@@ -34,10 +34,12 @@ from synstand._util.atomic import atomic_write, write_json, write_text
 from synstand._util.provenance import versions
 from synstand.errors import SynstandError
 from synstand.model import Model
+from synstand.sweep import adaptive
 from synstand.sweep.plan import (
     FORMAT_VERSION,
     differences,
     engine_from_plan,
+    is_adaptive,
     make_plan,
     model_from_plan,
     model_record,
@@ -55,6 +57,8 @@ STRATEGY_DTYPE = pl.Enum(STRATEGIES)
 FALL_DTYPE = pl.Enum(FALL_DIRECTIONS)
 STOP_DTYPE = pl.Enum(STOP_REASONS)
 DEFAULT_CHUNK_SIZE = 512
+#: An adaptive map's summary, written when it is complete.
+ADAPTIVE_REPORT = "adaptive.json"
 #: The libraries versions.json lists.
 VERSION_DISTRIBUTIONS = ("polars", "numpy", "scipy")
 
@@ -87,7 +91,9 @@ def results_frame(result: Mapping[str, Any], paths: list[str], chunk: int) -> pl
     # (the spec does not ask for stays_up): its stays_up is unknown, stored as null.
     unknown = stop == "success"
     if unknown.any():
-        cols[len(paths) + 3] = pl.Series("stays_up", np.where(unknown, None, result["stays_up"]), dtype=pl.Boolean)
+        cols[len(paths) + 3] = pl.Series(
+            "stays_up", np.where(unknown, None, result["stays_up"]), dtype=pl.Boolean
+        )
     cols += [
         pl.Series("stop_reason", stop, dtype=STOP_DTYPE),
         pl.Series("stop_time_s", metrics[:, METRICS.index("end_time_s")], dtype=pl.Float64),
@@ -199,19 +205,21 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
     if cs < 1:
         raise SynstandError(f"chunk size {cs} is out of range: allowed ≥ 1")
     n = spec.n_points
+    adaptive = is_adaptive(plan)
     manifest = {
         "format": FORMAT_VERSION,
         "name": spec.name,
         "sweep_id": sid,
         "n_points": n,
         "chunk_size": cs,
-        "n_chunks": -(-n // cs),
+        # An adaptive map's chunks are known once it has run (adaptive.json then says).
+        "n_chunks": 0 if adaptive else -(-n // cs),
         "axes": spec.axis_paths,
         "duration_s": spec.duration_s,
         "engine_version": _core.ENGINE_VERSION,
         "model_digest": plan["model_digest"],
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-    }
+    } | ({"design": plan["design"]} if adaptive else {})
     (out / "parts").mkdir(parents=True, exist_ok=True)
     (out / "trajectories").mkdir(exist_ok=True)
     write_text(out / "spec.toml", spec.text)
@@ -253,6 +261,13 @@ def info(dir: str | Path) -> dict[str, Any]:
     """The manifest plus progress: chunks done / missing."""
     d = Path(dir)
     m = read_manifest(d)
+    if m.get("design", {}).get("kind") == "adaptive":
+        # Its chunks are numbered as they are scheduled; adaptive.json marks it complete.
+        report = d / ADAPTIVE_REPORT
+        n_parts = len(list((d / "parts").glob("part-*.parquet")))
+        if report.is_file():
+            return m | json.loads(report.read_text()) | {"chunks_done": n_parts, "missing_chunks": []}
+        return m | {"n_chunks": n_parts, "chunks_done": n_parts, "complete": False, "missing_chunks": []}
     done = done_chunks(d, m["n_chunks"])
     return m | {
         "chunks_done": len(done),
@@ -280,7 +295,15 @@ def load(dir: str | Path, lazy: Literal[False] = False) -> pl.DataFrame: ...
 @overload
 def load(dir: str | Path, lazy: Literal[True]) -> pl.LazyFrame: ...
 def load(dir: str | Path, lazy: bool = False) -> pl.DataFrame | pl.LazyFrame:
-    """The sweep's summary rows (one per finished point), ordered by point index."""
+    """The sweep's summary rows (one per finished point), ordered by point index. An adaptive
+    map's points near a boundary ran twice when screened: its row at the model's step is kept
+    (the screened one stays in its part file)."""
+    d = Path(dir)
+    if read_manifest(d).get("design", {}).get("kind") == "adaptive":
+        lf = _scan(d, "parts", "part-*.parquet", ("point_index", "step_s"), "no finished chunks yet", True)
+        assert isinstance(lf, pl.LazyFrame)
+        lf = lf.unique("point_index", keep="first", maintain_order=True)
+        return lf if lazy else lf.collect()
     return _scan(
         dir,
         "parts",
@@ -305,6 +328,42 @@ def load_trajectories(dir: str | Path, lazy: bool = False) -> pl.DataFrame | pl.
         "no trajectories stored (select points in the spec's [trajectories] table)",
         lazy,
     )
+
+
+def load_filled(dir: str | Path) -> pl.DataFrame:
+    """An adaptive map on its whole fine grid: every point's axis values and outcome class
+    (label, strategy, stays_up), `filled` where the class comes from the corners of the
+    uniform cell holding the point rather than from a run of its own (issue 15)."""
+    d = Path(dir)
+    plan = json.loads((d / "plan.json").read_text())
+    if not is_adaptive(plan):
+        raise SynstandError(f"{d}: not an adaptive map (its plan has no adaptive design)")
+    rows = load(d)
+    assert isinstance(rows, pl.DataFrame)
+    shape = tuple(len(b["values"]) for b in plan["blocks"])
+    lat = adaptive.Lattice.for_grid(shape, int(plan["design"]["coarse_step"]))
+    cls = np.full(shape, adaptive.UNKNOWN, dtype=np.int64)
+    cls.reshape(-1)[rows["point_index"].to_numpy().astype(np.int64)] = adaptive.class_codes(rows)
+    full = adaptive.fill(lat, cls).reshape(-1)
+    if (full == adaptive.UNKNOWN).any():
+        raise SynstandError(f"{d}: the adaptive map is incomplete (resume it with `synstand sweep`)")
+    ran = np.zeros(full.size, dtype=bool)
+    ran[rows["point_index"].to_numpy().astype(np.int64)] = True
+    idx = np.unravel_index(np.arange(full.size), shape)
+    cols: list[pl.Series] = [pl.Series("point_index", np.arange(full.size, dtype=np.uint64))]
+    for b, i in zip(plan["blocks"], idx):
+        cols.append(pl.Series(b["paths"][0], np.asarray(b["values"], dtype=np.float64).reshape(-1)[i]))
+    up = full % 2 == 1
+    stays = pl.Series("stays_up", up, dtype=pl.Boolean)
+    if rows["stays_up"].null_count() == rows.height:
+        stays = pl.Series("stays_up", [None] * full.size, dtype=pl.Boolean)
+    cols += [
+        pl.Series("label", np.array(LABELS)[full // 8], dtype=LABEL_DTYPE),
+        pl.Series("strategy", np.array(STRATEGIES)[(full // 2) % 4], dtype=STRATEGY_DTYPE),
+        stays,
+        pl.Series("filled", ~ran),
+    ]
+    return pl.DataFrame(cols)
 
 
 def base_model(dir: str | Path) -> Model:

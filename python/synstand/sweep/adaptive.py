@@ -1,0 +1,233 @@
+"""Adaptive maps (issue 15): a grid sweep that runs a coarse lattice first and refines only where
+neighbouring points differ in outcome class (label, strategy, stays_up), down to the grid's own
+resolution, on any number of axes.
+
+The fine grid is the spec's cartesian product (the last axis fastest, as a grid sweep's point
+indices). Level L's lattice takes, on axis a, every 2^min(L, L_a)-th index and the last one
+(L_a: the axis's coarsest level). A *cell* of level L is the box between neighbouring lattice
+nodes; its 2^d corners are nodes. The refinement, a pure function of the classes known so far:
+
+1. every node of the top level is run;
+2. a cell of level L whose corners are all known and not all of one class is *mixed*; its
+   children at level L − 1 (with `margin` ≥ 1, those of its neighbours within `margin` cells
+   too) become *active*, and their corners are run;
+3. repeat down to level 0; a cell never refined is *uniform*: `fill` gives each of its
+   unrun points the class of its corners (the smallest such cell decides).
+
+Screening (`screen_dt_s`): the nodes first needed at level ≥ 1 run at that larger step; every
+screened node that is a corner of a mixed cell (a point near a boundary) is run again at the
+model's step, and the refinement is recomputed with that class, until nothing changes. Level 0
+always runs at the model's step.
+
+The schedule is computed again from the stored rows on resume: a chunk's points depend only on
+the classes before it, so a resumed map is the same map, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import polars as pl
+from scipy import ndimage
+
+#: The class of a point not run (yet).
+UNKNOWN = -1
+
+
+def class_codes(df: pl.DataFrame) -> np.ndarray:
+    """The outcome class of each row as one int: (label, strategy, stays_up) combined (a null
+    stays_up, a map run with `stays_up = false`, counts as false: then no point has one)."""
+    lab = df["label"].to_physical().to_numpy().astype(np.int64)
+    strat = df["strategy"].to_physical().to_numpy().astype(np.int64)
+    up = df["stays_up"].fill_null(False).to_numpy().astype(np.int64)
+    return (lab * 4 + strat) * 2 + up
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """The nested lattices of a fine grid of `shape`, `top` + 1 levels."""
+
+    shape: tuple[int, ...]
+    axis_top: tuple[int, ...]
+
+    @staticmethod
+    def for_grid(shape: Sequence[int], coarse_step: int) -> Lattice:
+        """Each axis's coarsest stride: at most `coarse_step`, and ≥ 5 nodes (if it has them)."""
+        tops = []
+        for n in shape:
+            k = 0
+            while (1 << (k + 1)) <= coarse_step and (n - 1) >= 4 * (1 << (k + 1)):
+                k += 1
+            tops.append(k)
+        return Lattice(tuple(int(n) for n in shape), tuple(tops))
+
+    @property
+    def top(self) -> int:
+        """The coarsest level."""
+        return max(self.axis_top, default=0)
+
+    def nodes(self, level: int) -> list[np.ndarray]:
+        """Per axis, the fine indices of level `level`'s nodes (ascending, both ends included)."""
+        out = []
+        for n, t in zip(self.shape, self.axis_top):
+            s = 1 << min(level, t)
+            idx = np.arange(0, n, s)
+            if idx[-1] != n - 1:
+                idx = np.append(idx, n - 1)
+            out.append(idx)
+        return out
+
+    def parent(self, level: int) -> list[np.ndarray]:
+        """Per axis, for each cell of `level`, the index of the level + 1 cell holding it."""
+        fine, coarse = self.nodes(level), self.nodes(level + 1)
+        return [np.searchsorted(c, f[:-1], side="right") - 1 for f, c in zip(fine, coarse)]
+
+
+def _corners(a: np.ndarray) -> list[np.ndarray]:
+    """The 2^d corner views of a node array: corner k of every cell (shape: nodes − 1 per axis)."""
+    d = a.ndim
+    out = []
+    for k in range(1 << d):
+        sl = tuple(slice(1, None) if (k >> i) & 1 else slice(None, -1) for i in range(d))
+        out.append(a[sl])
+    return out
+
+
+def _cell_to_nodes(cells: np.ndarray) -> np.ndarray:
+    """Nodes that are a corner of a marked cell (the node array's shape: cells + 1 per axis)."""
+    nodes = np.zeros(tuple(n + 1 for n in cells.shape), dtype=bool)
+    d = cells.ndim
+    for k in range(1 << d):
+        sl = tuple(slice(1, None) if (k >> i) & 1 else slice(None, -1) for i in range(d))
+        nodes[sl] |= cells
+    return nodes
+
+
+@dataclass
+class Refinement:
+    """What the refinement needs given the classes known so far."""
+
+    #: Fine points to run, with the level that first needs them (−1: not needed now).
+    need_level: np.ndarray
+    #: Fine points that are a corner of a mixed cell (near a boundary).
+    near: np.ndarray
+    #: Per level, the mixed cells (for the report).
+    mixed_cells: list[int]
+
+
+def refine(lat: Lattice, cls: np.ndarray, margin: int) -> Refinement:
+    """The nodes still needed, from the top level down, given the known classes `cls`
+    (UNKNOWN where not run)."""
+    need = np.full(lat.shape, -1, dtype=np.int16)
+    near = np.zeros(lat.shape, dtype=bool)
+    mixed_count = []
+    level = lat.top
+    active = None  # all cells of the top level
+    while True:
+        ix = np.ix_(*lat.nodes(level))
+        c = cls[ix]
+        cells_shape = tuple(max(n - 1, 0) for n in c.shape)
+        if active is None:
+            active = np.ones(cells_shape, dtype=bool)
+        corners = _corners(c)
+        known = np.ones(cells_shape, dtype=bool)
+        for k in corners:
+            known &= k != UNKNOWN
+        # Corners of active cells not yet known are needed at this level.
+        want = _cell_to_nodes(active & ~known) & (c == UNKNOWN)
+        sub = need[ix]
+        sub[want & (sub < 0)] = level
+        need[ix] = sub
+        mixed = active & known
+        same = np.ones(cells_shape, dtype=bool)
+        for k in corners[1:]:
+            same &= k == corners[0]
+        mixed &= ~same
+        mixed_count.append(int(mixed.sum()))
+        near[ix] |= _cell_to_nodes(mixed)
+        if level == 0 or not mixed.any():
+            break
+        if margin > 0:
+            mixed = ndimage.binary_dilation(
+                mixed, structure=np.ones((3,) * mixed.ndim, bool), iterations=margin
+            )
+        parents = lat.parent(level - 1)
+        active = mixed[np.ix_(*parents)]
+        level -= 1
+    return Refinement(need, near, mixed_count)
+
+
+def fill(lat: Lattice, cls: np.ndarray) -> np.ndarray:
+    """Every fine point's class: its own if run, else that of the smallest cell holding it whose
+    corners are all known and of one class (UNKNOWN if there is none)."""
+    out = cls.copy()
+    for level in range(1, lat.top + 1):
+        if not (out == UNKNOWN).any():
+            break
+        nodes = lat.nodes(level)
+        c = cls[np.ix_(*nodes)]
+        corners = _corners(c)
+        uniform = corners[0] != UNKNOWN
+        for k in corners[1:]:
+            uniform &= k == corners[0]
+        where = [
+            np.clip(np.searchsorted(nd, np.arange(n), side="right") - 1, 0, len(nd) - 2)
+            for nd, n in zip(nodes, lat.shape)
+        ]
+        ix = np.ix_(*where)
+        take = (out == UNKNOWN) & uniform[ix]
+        out[take] = corners[0][ix][take]
+    return out
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Points to run together: their fine indices (ascending), and whether at the screening step."""
+
+    points: np.ndarray
+    screened: bool
+
+
+def schedule(lat: Lattice, margin: int, screening: bool, run: Callable[[Batch], np.ndarray]) -> np.ndarray:
+    """Drive the refinement to its fixed point; `run(batch)` returns the batch's class codes.
+    Returns the classes of the points run (UNKNOWN elsewhere)."""
+    cls = np.full(lat.shape, UNKNOWN, dtype=np.int64)
+    screened = np.zeros(lat.shape, dtype=bool)  # known only from a screened run
+    while True:
+        r = refine(lat, cls, margin)
+        new = r.need_level >= 0
+        if screening:
+            coarse = new & (r.need_level >= 1)
+            batches = [Batch(_flat(coarse), True), Batch(_flat((new & ~coarse) | (r.near & screened)), False)]
+        else:
+            batches = [Batch(_flat(new), False)]
+        batches = [b for b in batches if len(b.points)]
+        if not batches:
+            return cls
+        for b in batches:
+            cls.reshape(-1)[b.points] = run(b)
+            screened.reshape(-1)[b.points] = b.screened
+
+
+def _flat(mask: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(mask.ravel()).astype(np.uint64)
+
+
+def levels_of(lat: Lattice, points: np.ndarray) -> np.ndarray:
+    """The coarsest level whose lattice holds each fine point (its level in the map)."""
+    idx = np.unravel_index(points.astype(np.int64), lat.shape)
+    out = np.zeros(len(points), dtype=np.uint8)
+    for level in range(1, lat.top + 1):
+        on = np.ones(len(points), dtype=bool)
+        for a, nd in enumerate(lat.nodes(level)):
+            on &= np.isin(idx[a], nd)
+        out[on] = level
+    return out
+
+
+def grid_shape(blocks: Sequence[tuple[list[str], np.ndarray]]) -> tuple[int, ...]:
+    """The fine grid's shape (one single-column block per axis)."""
+    return tuple(v.shape[0] for _, v in blocks)

@@ -1,0 +1,167 @@
+"""Adaptive maps (issue 15): the refinement on synthetic class maps (any number of axes), and
+on the engine: resumable, bitwise deterministic, every row's level, the map filled."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+import pytest
+
+from synstand import sweep
+from synstand.errors import SynstandError
+from synstand.sweep import adaptive
+from synstand.sweep.adaptive import UNKNOWN, Lattice
+
+
+def write_spec(tmp: Path, text: str, name: str = "spec.toml") -> Path:
+    p = tmp / name
+    p.write_text(text)
+    return p
+
+
+def bits(df: pl.DataFrame) -> dict[str, list]:
+    """Every column, floats as their raw 64-bit patterns (NaN-safe, bitwise)."""
+    return {
+        c: df[c].to_numpy().view(np.uint64).tolist()
+        if df[c].dtype == pl.Float64
+        else df[c].cast(pl.String).to_list()
+        for c in df.columns
+    }
+
+
+def _map(truth: np.ndarray, coarse_step: int, margin: int, screen_flip: np.ndarray | None = None):
+    """Schedule + fill against a known class map; `screen_flip`: where a screened run errs."""
+    lat = Lattice.for_grid(truth.shape, coarse_step)
+    runs: list[tuple[np.ndarray, bool]] = []
+
+    def run(b: adaptive.Batch) -> np.ndarray:
+        runs.append((b.points, b.screened))
+        c = truth.reshape(-1)[b.points.astype(np.int64)].copy()
+        if b.screened and screen_flip is not None:
+            c[screen_flip.reshape(-1)[b.points.astype(np.int64)]] += 100
+        return c
+
+    cls = adaptive.schedule(lat, margin, screen_flip is not None, run)
+    return lat, adaptive.fill(lat, cls), runs
+
+
+def _disc_and_plane(shape: tuple[int, ...]) -> np.ndarray:
+    g = np.indices(shape).astype(float)
+    c = np.array(shape)[:, None] / 2.0
+    r2 = ((g.reshape(len(shape), -1) - c * 0.8) ** 2).sum(0).reshape(shape)
+    return (r2 < (0.3 * min(shape)) ** 2).astype(np.int64) + 2 * (g.sum(0) > 1.2 * sum(shape) / 2)
+
+
+@pytest.mark.parametrize(
+    ("shape", "margin", "at_most"),
+    [((81,), 1, 0.45), ((81, 81), 0, 0.2), ((81, 81), 1, 0.4), ((33, 17, 9), 1, 0.7), ((17,) * 4, 0, 0.5)],
+)
+def test_smooth_maps_are_reproduced_at_a_fraction_of_the_points(
+    shape: tuple[int, ...], margin: int, at_most: float
+) -> None:
+    truth = _disc_and_plane(shape)
+    lat, full, runs = _map(truth, 16, margin)
+    np.testing.assert_array_equal(full, truth)
+    ran = np.concatenate([p for p, _ in runs])
+    assert len(np.unique(ran)) == len(ran), "no point runs twice without screening"
+    assert len(ran) <= at_most * truth.size
+
+
+def test_lattices_are_nested_and_hold_both_ends() -> None:
+    lat = Lattice.for_grid((81, 10, 2), 16)
+    assert lat.axis_top == (4, 1, 0)  # each axis keeps ≥ 5 nodes
+    for level in range(lat.top):
+        for n, fine, coarse in zip(lat.shape, lat.nodes(level), lat.nodes(level + 1)):
+            assert set(coarse) <= set(fine)
+            assert fine[0] == 0 and fine[-1] == n - 1 and coarse[-1] == n - 1
+    np.testing.assert_array_equal(lat.nodes(4)[0], [0, 16, 32, 48, 64, 80])
+    np.testing.assert_array_equal(lat.nodes(4)[1], [0, 2, 4, 6, 8, 9])
+    assert Lattice.for_grid((100,), 64).nodes(4)[0][-1] == 99
+
+
+def test_fill_takes_the_smallest_uniform_cell() -> None:
+    lat = Lattice.for_grid((9,), 4)  # levels 0..1: nodes 0, 2, 4, 6, 8 at level 1
+    cls = np.full(9, UNKNOWN)
+    cls[[0, 2, 4, 6, 8]] = [1, 1, 2, 2, 2]
+    cls[3] = 5
+    out = adaptive.fill(lat, cls)
+    np.testing.assert_array_equal(out, [1, 1, 1, 5, 2, 2, 2, 2, 2])
+
+
+def test_screening_re_runs_every_point_near_a_boundary() -> None:
+    truth = _disc_and_plane((65, 65))
+    # The screening step errs everywhere off the top lattice: the map must still be exact
+    # wherever a re-run at the model's step decides, and no screened class may survive next
+    # to a different class.
+    flip = np.zeros(truth.shape, dtype=bool)
+    flip[5:60:7, 3:62:5] = True
+    lat, full, runs = _map(truth, 16, 1, flip)
+    np.testing.assert_array_equal(full, truth)
+    assert any(s for _, s in runs) and any(not s for _, s in runs)
+
+
+SPEC = """
+[sweep]
+name = "adaptive"
+duration_s = 3.0
+chunk_size = 8
+early_stop = true
+[axes]
+"synergy.1.onset_shift_s" = { start = -0.2, stop = 0.2, num = 9 }
+"synergy.3.onset_shift_s" = { start = -0.2, stop = 0.2, num = 9 }
+[design]
+kind = "adaptive"
+coarse_step = 2
+margin = 0
+"""
+
+
+@pytest.mark.slow
+def test_adaptive_map_resumes_bitwise_and_matches_its_grid(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, SPEC)
+    a = tmp_path / "a"
+    r = sweep.run(spec, a, threads=2)
+    assert r.n_chunks > 1
+    rows = sweep.load(a)
+    assert set(rows["level"].to_list()) == {0, 1}
+    assert rows["point_index"].is_unique().all()
+    # Interrupted after its first chunks: the rest resumes into the same files, bit for bit.
+    b = tmp_path / "b"
+    sweep.run(spec, b, threads=1)
+    parts = sorted((b / "parts").glob("part-*.parquet"))
+    for p in parts[2:]:
+        p.unlink()
+    (b / "adaptive.json").unlink()
+    assert not sweep.info(b)["complete"]
+    r2 = sweep.run(spec, b, threads=2)
+    assert r2.chunks_done_before == 2
+    for p in sorted((a / "parts").glob("part-*.parquet")):
+        assert bits(pl.read_parquet(p)) == bits(pl.read_parquet(b / "parts" / p.name)), p.name
+    # Every run point's row equals the grid sweep's row of the same point (levels aside).
+    grid_spec = write_spec(tmp_path, SPEC.split("[design]")[0].replace("chunk_size = 8", ""), "grid.toml")
+    g = tmp_path / "g"
+    sweep.run(grid_spec, g, threads=2)
+    grid = sweep.load(g).filter(pl.col("point_index").is_in(rows["point_index"].implode()))
+    assert bits(grid.drop("chunk", "run_id")) == bits(rows.drop("chunk", "run_id", "level", "step_s"))
+    filled = sweep.load_filled(a)
+    assert filled.height == 81 and filled["filled"].sum() == 81 - rows.height
+    assert sweep.info(a)["complete"]
+
+
+def test_adaptive_spec_errors(tmp_path: Path) -> None:
+    base = SPEC.split("[design]")[0]
+    for design, needle in [
+        ('kind = "adaptive"\ncoarse_step = 3', "power of 2"),
+        ('kind = "adaptive"\nmargin = -1', "margin"),
+        ('kind = "adaptive"\nscreen_dt_s = 0.0005', "screen_dt_s"),
+        ('kind = "adaptive"\nlevels = 3', "unknown key"),
+    ]:
+        with pytest.raises(SynstandError, match=needle):
+            sweep.load_spec(write_spec(tmp_path, base + "[design]\n" + design))
+    with pytest.raises(SynstandError, match="trajectories"):
+        sweep.load_spec(write_spec(tmp_path, SPEC + "[trajectories]\npoints = [0]\n"))
+    rnd = base.replace("{ start = -0.2, stop = 0.2, num = 9 }", "{ min = -0.2, max = 0.2 }")
+    with pytest.raises(SynstandError, match="random axes"):
+        sweep.load_spec(write_spec(tmp_path, rnd + '[design]\nkind = "adaptive"\n'))
