@@ -19,6 +19,7 @@ from synstand.sweep import adaptive, load, load_filled
 
 
 def main() -> None:
+    """Parse the arguments, run, print."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("adaptive_dir", type=Path)
     ap.add_argument("grid_dir", type=Path)
@@ -44,12 +45,10 @@ def main() -> None:
     t_grid = float(grid["end_time_s"].sum())
     dt = plan_dt(a.grid_dir)
     steps_grid = int(np.round(grid["end_time_s"].to_numpy() / dt).sum())
-    print(
-        f"fine cells: {same.size}; identical in outcome class: {same.mean():.3%} ({int((~same).sum())} differ)"
-    )
-    print(
-        f"differing cells off a full-grid boundary (more than one fine cell away): {int((~same & ~on_boundary).sum())}"
-    )
+    differ = int((~same).sum())
+    print(f"fine cells: {same.size}; identical in outcome class: {same.mean():.3%} ({differ} differ)")
+    off = int((~same & ~on_boundary).sum())
+    print(f"differing cells more than one fine cell from a full-grid boundary: {off}")
     print(
         f"runs: {report['runs']} ({report['runs_screened']} screened) at {report['points_run']} points; "
         f"per level {report['runs_per_level']}"

@@ -21,6 +21,7 @@ from synstand.sweep.store import METRICS, STOP_REASONS
 
 
 def main() -> None:
+    """Parse the arguments, run, print."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("specs", nargs="+")
     ap.add_argument("--stride", type=int, default=1, help="run every K-th point (default 1: all)")

@@ -25,7 +25,6 @@ the classes before it, so a resumed map is the same map, bit for bit.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
