@@ -25,6 +25,7 @@ from synstand.cli._common import FORCE_OPTION, check_output
 from synstand.errors import SynstandError
 from synstand.model import Model
 from synstand.sweep import maps
+from synstand.sweep.spec import as_adaptive
 from synstand.viz import figures, style
 
 
@@ -136,6 +137,12 @@ def _print_summary(report, out: Path) -> None:
     "check its time with --dry-run first).",
 )
 @FORCE_OPTION
+@click.option(
+    "--adaptive",
+    is_flag=True,
+    help='Run a grid SPEC as an adaptive map ([design] kind = "adaptive" with its defaults): a '
+    "coarse grid refined only where neighbours differ in outcome class.",
+)
 def sweep_cmd(
     spec: Path,
     out: Path | None,
@@ -145,9 +152,16 @@ def sweep_cmd(
     dask_address: str | None,
     allow_large: bool,
     force: bool,
+    adaptive: bool,
 ) -> None:
     """Run the sweep SPEC (TOML) into --out DIR, resumably."""
     s = sweep.load_spec(spec)
+    if adaptive:
+        s = as_adaptive(s)
+    if dask_address is not None and s.design is not None and s.design["kind"] == "adaptive":
+        raise click.UsageError(
+            "--dask: an adaptive map runs on the local pool (its levels depend on each other)"
+        )
     if dry_run:
         est = sweep.estimate(s, threads, allow_large=allow_large)
         cs = chunk_size or s.chunk_size or sweep.DEFAULT_CHUNK_SIZE
@@ -261,7 +275,8 @@ def map_cmd(
     if out is not None:
         check_output(out, [dir], force=force, sweep=dir)
     info = sweep.info(dir)
-    df = sweep.load(dir)
+    # An adaptive map: its uniform cells filled from their corners (issue 15).
+    df = sweep.load_filled(dir) if info.get("design", {}).get("kind") == "adaptive" else sweep.load(dir)
     nominal = sweep.nominal_values(dir)
     sl = maps.make_slice(df, info["axes"], x, y, facet, _parse_fix(fix), aggregate, nominal, bins)
     if sl.cells.height == 0:

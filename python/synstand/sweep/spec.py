@@ -8,6 +8,8 @@ Spec (TOML, see ``sweeps/``)::
     model = "../models/default.toml" # optional base model file (relative to the spec); default model
     seed = 0                         # optional: default seed of a random design
     chunk_size = 512                 # optional: points per chunk (one parquet part each)
+    early_stop = true                # optional: end each run once its outcome is decided
+    stays_up = false                 # optional: end it at success (stays_up not needed)
 
     [set]                            # optional: fixed changes of the base model
     "postural.delay_s" = 0.1
@@ -36,7 +38,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -50,8 +52,18 @@ from synstand.model import Model
 #: Boolean model switches: swept as 0/1 (TOML true/false accepted). The core's one list.
 SWITCHES: tuple[str, ...] = tuple(_core.SWITCH_PATHS)
 
-_SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description"}
+_SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description", "early_stop", "stays_up"}
+
+#: The model switches behind the spec's [sweep] early_stop = true (issue 15): every stop that
+#: keeps each row's label, strategy and stays_up (tests/sweep/test_early_stop.py).
+EARLY_STOP_SWITCHES = {"outcome.early_stop": True, "outcome.stop_at_unrecoverable_exit": True}
+#: ... and behind [sweep] stays_up = false: the run ends at success (stays_up unknown, null).
+NO_STAYS_UP_SWITCHES = {"outcome.stays_up_needed": False}
 _DESIGN_KEYS = {"kind", "n", "seed"}
+_ADAPTIVE_KEYS = {"kind", "coarse_step", "screen_dt_s", "margin"}
+#: An adaptive map's defaults: coarsest lattice every 16th grid value (each axis keeps ≥ 5
+#: nodes), the neighbours of a mixed cell refined too, no screening.
+ADAPTIVE_DEFAULTS: dict[str, Any] = {"kind": "adaptive", "coarse_step": 16, "screen_dt_s": None, "margin": 1}
 _TRAJ_KEYS = {"points", "every", "stride"}
 _TOP_KEYS = {"sweep", "set", "axes", "design", "trajectories"}
 
@@ -258,6 +270,23 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
     if not isinstance(sets, dict):
         raise _err(f"{src}: set", 'expected a table of "dotted.path" = value')
     sets = dict(_flatten_axes(sets))
+    implied: dict[str, Any] = {}
+    for key, default, switches in (
+        ("early_stop", False, EARLY_STOP_SWITCHES),
+        ("stays_up", True, NO_STAYS_UP_SWITCHES),
+    ):
+        v = sw.get(key, default)
+        if not isinstance(v, bool):
+            raise _err(f"{src}: sweep.{key}", f"{v!r}: expected true or false")
+        if v != default:
+            implied |= switches
+    for k, v in implied.items():
+        if k in sets and sets[k] != v:
+            raise _err(
+                f'{src}: set."{k}"',
+                f"{sets[k]!r} contradicts [sweep] early_stop/stays_up (which set it to {v!r}): choose one",
+            )
+        sets[k] = v
     try:
         base = Model.from_toml(model_path) if model_path else Model.default()
     except SynstandError as e:
@@ -345,7 +374,15 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             )
 
     design = doc.get("design")
-    if random_axes:
+    if isinstance(design, dict) and design.get("kind") == "adaptive":
+        if random_axes:
+            raise _err(
+                f"{src}: design.kind",
+                f'"adaptive" refines a grid: the random axes {[a[0] for a in random_axes]} need '
+                '"sobol" or "lhs"',
+            )
+        design = adaptive_design(design, base, f"{src}: design")
+    elif random_axes:
         if not isinstance(design, dict):
             raise _err(
                 f"{src}: design",
@@ -377,7 +414,9 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         blocks.append(([a[0] for a in random_axes], _design(kind, n, dseed, random_axes)))
         design = {"kind": kind, "n": n, "seed": dseed}
     elif design is not None:
-        raise _err(f"{src}: design", "given, but no axis is a random {min, max} axis")
+        raise _err(
+            f"{src}: design", 'given, but no axis is a random {min, max} axis (and kind is not "adaptive")'
+        )
 
     tr = doc.get("trajectories", {})
     if not isinstance(tr, dict):
@@ -396,6 +435,10 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
                 f"{src}: trajectories.points[{i}]",
                 f"{x} is out of range: the sweep has {n_points} points (0..{n_points - 1})",
             )
+    if tr and design is not None and design["kind"] == "adaptive":
+        raise _err(
+            f"{src}: trajectories", "not available for an adaptive map (its points are chosen as it runs)"
+        )
     every = _int(f"{src}: trajectories.every", tr["every"], 1) if "every" in tr else None
     stride = _int(f"{src}: trajectories.stride", tr.get("stride", 10), 1)
 
@@ -414,6 +457,45 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         traj_every=every,
         traj_stride=stride,
     )
+
+
+def adaptive_design(table: Mapping[str, Any], model: Model, where: str = "design") -> dict[str, Any]:
+    """A validated adaptive [design] table, the defaults filled in."""
+    for k in table:
+        if k not in _ADAPTIVE_KEYS:
+            raise _err(f"{where}.{k}", f"unknown key for an adaptive map: allowed {sorted(_ADAPTIVE_KEYS)}")
+    d = ADAPTIVE_DEFAULTS | dict(table)
+    step = _int(f"{where}.coarse_step", d["coarse_step"], 1)
+    if step & (step - 1):
+        raise _err(
+            f"{where}.coarse_step", f"{step}: expected a power of 2 (grid values between coarse nodes)"
+        )
+    margin = _int(f"{where}.margin", d["margin"], 0)
+    if margin > 4:
+        raise _err(f"{where}.margin", f"{margin} is out of range: allowed 0..=4 cells")
+    dt = d["screen_dt_s"]
+    if dt is not None:
+        model_dt = model.get("simulation.dt_s")
+        if not _is_num(dt) or not math.isfinite(dt) or not model_dt < dt <= 0.01:
+            raise _err(
+                f"{where}.screen_dt_s",
+                f"{dt!r} is out of range: allowed a step in ({model_dt}, 0.01] s, larger than the model's",
+            )
+        dt = float(dt)
+    return {"kind": "adaptive", "coarse_step": step, "screen_dt_s": dt, "margin": margin}
+
+
+def as_adaptive(spec: Spec) -> Spec:
+    """The grid spec `spec` as an adaptive map with the default design (`synstand sweep
+    --adaptive`); an adaptive spec unchanged."""
+    if spec.design is not None and spec.design["kind"] == "adaptive":
+        return spec
+    where = str(spec.path) if spec.path else "<spec>"
+    if spec.design is not None:
+        raise _err(f"{where}: design.kind", f"--adaptive refines a grid, not a {spec.design['kind']} design")
+    if spec.traj_points or spec.traj_every:
+        raise _err(f"{where}: trajectories", "not available for an adaptive map")
+    return replace(spec, design=dict(ADAPTIVE_DEFAULTS))
 
 
 def _linspace(a: float, b: float, num: int) -> np.ndarray:
