@@ -288,21 +288,21 @@ def markdown(results: list[MemberResult]) -> str:
         failed = [k for k, ok in r.pattern.criteria.items() if not ok]
         verdict = "holds" if not failed else "no: " + ", ".join(failed)
         ups = ", ".join(f"{round(x['d3_s'] * 1000):+d}" for x in r.pattern.rows if x["stays_up"]) or "none"
+        near = min(r.margins_s.values(), default=math.inf)
+        near_txt = f"{near * 1000:.1f}" if math.isfinite(near) else "no boundary"
         rows.append(
-            f"| {r.member.name} | {r.synergies} | {bounds or 'none'} | {verdict} | {ups} | "
-            f"{min(r.margins_s.values(), default=math.inf) * 1000:.1f} |"
+            f"| {r.member.name} | {r.synergies} | {bounds or 'none'} | {verdict} | {ups} | {near_txt} |"
         )
-    nominal = [r for r in results if r.synergies == "nominal"]
+    kinds = list(dict.fromkeys(r.synergies for r in results))
+    counts = [
+        f"in {sum(r.pattern.holds for r in results if r.synergies == k)} of "
+        f"{sum(r.synergies == k for r in results)} members with the {k} synergies"
+        for k in kinds
+    ]
+    nominal = [r for r in results if r.synergies == kinds[0]] if kinds else []
     tail = [
         "",
-        f"The paper's pattern holds in {sum(r.pattern.holds for r in nominal)} of {len(nominal)} "
-        "members with the nominal synergies"
-        + (
-            f", and in {sum(r.pattern.holds for r in results if r.synergies == 're-derived')} of "
-            f"{sum(r.synergies == 're-derived' for r in results)} body members with re-derived synergies."
-            if len(nominal) < len(results)
-            else "."
-        ),
+        "The paper's pattern holds " + ", and ".join(counts) + ".",
         "",
         "| boundary (first of its kind per member) | members | min (ms) | median (ms) | max (ms) |",
         "|---|---|---|---|---|",
@@ -311,4 +311,6 @@ def markdown(results: list[MemberResult]) -> str:
         f"| {_short(k)} | {v['members']} | {v['min_ms']:+.1f} | {v['median_ms']:+.1f} | {v['max_ms']:+.1f} |"
         for k, v in spread(nominal).items()
     ]
+    if len(kinds) > 1:
+        tail.append(f"(spread over the members with the {kinds[0]} synergies)")
     return "\n".join(head + rows + tail) + "\n"
