@@ -12,7 +12,7 @@ $(BIN)/python:
 
 # Install the Python dependencies (pinned in pyproject.toml) and build the Rust extension.
 # (pip builds the extension in release mode through maturin, the PEP 517 backend.)
-$(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates models sweeps -type f -not -path '*/target/*' 2>/dev/null)
+$(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates -type f -not -path '*/target/*' 2>/dev/null)
 	$(BIN)/pip install --quiet -e ".[dev,bench]"
 	touch $(STAMP)
 

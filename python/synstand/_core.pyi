@@ -90,7 +90,7 @@ class Model:
     def energy(self, q: _F64, qd: _F64) -> tuple[float, float]: ...
 
 def embedded_file(name: str) -> str:
-    """The text of a file embedded in the core (model files, provisional_synergies.toml, paper_fig8.toml)."""
+    """The text of a file embedded in the core (model files and provisional_synergies.toml)."""
     ...
 
 def simulate(

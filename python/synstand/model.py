@@ -13,8 +13,10 @@ from synstand import _core
 #: The largest synergy file read (as the core's model and data files: 64 MiB).
 _MAX_FILE_BYTES = 64 << 20
 
-#: Repository folder of the default model file and its data files.
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: The model files in a source checkout (crates/synstand-core/assets, which the repository's
+#: models/ links to). An installed wheel has no such folder: the core embeds these files
+#: (`Model.default`, `Model.variant`, `_core.embedded_file`).
+MODELS_DIR = Path(__file__).resolve().parents[2] / "crates" / "synstand-core" / "assets"
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """Works where it is installed (issue 13, item 1): the built wheel installed into a fresh venv in
-an empty folder runs `synstand fig8`, `subject generate`, `extract` and `reproduce --quick` there,
-with no source tree on its path."""
+an empty folder runs every command there (`fig8`, `subject generate`, `extract`, `reproduce
+--quick`, and `params`, `simulate`, `view --check`, `sweep` of a bundled spec, `map`, `record`,
+`subject synergies`, `calibrate`), with no source tree on its path."""
 
 from __future__ import annotations
 
@@ -51,3 +52,18 @@ def test_wheel_in_a_fresh_venv_runs_the_main_commands(repo_root: Path, tmp_path:
     assert (work / "extracted.toml").stat().st_size > 0
     _run([str(exe), "reproduce", "--quick", "--no-record", "--out", "rep"], work, env)
     assert (work / "rep" / "report.md").exists()
+    # The other commands, each once, on small inputs.
+    assert "chair.height_m" in _run([str(exe), "params", "--grep", "chair.height"], work, env)
+    _run([str(exe), "simulate", "--duration", "1", "--rrd", "run.rrd", "--out", "run.parquet"], work, env)
+    assert "/world/joints" in _run([str(exe), "view", "--check", "run.rrd"], work, env)
+    # A bundled spec by the path the repository's sweeps/ has (no such folder here).
+    _run([str(exe), "sweep", "sweeps/paper_fig8.toml", "--out", "sw"], work, env)
+    _run([str(exe), "map", "sw", "--x", "synergy.3.onset_shift_s", "--out", "map.png"], work, env)
+    assert (work / "map.png").stat().st_size > 0
+    _run([str(exe), "record", "sw", "--out", "rec.rrd", "--limit", "2", "--stride", "10"], work, env)
+    assert (work / "rec.rrd").stat().st_size > 0
+    synergies = ["subject", "synergies", "--trials", "2", "--restarts", "1", "--out", "syn.toml"]
+    _run([str(exe), *synergies], work, env)
+    assert "[[synergy]]" in (work / "syn.toml").read_text()
+    _run([str(exe), "calibrate", "--generations", "1", "--out", "cal.toml"], work, env)
+    assert (work / "cal.toml").stat().st_size > 0

@@ -415,9 +415,9 @@ pub(crate) fn with_shifts(model: &Model, shifts: Option<Vec<Option<f64>>>, scale
     Ok(m)
 }
 
-/// The text of a file embedded in the core (the model files, the reference subject's ground
-/// truth `provisional_synergies.toml`, the Fig. 8 spec `paper_fig8.toml`): what an installed
-/// wheel has without the source tree.
+/// The text of a file embedded in the core (the model files and the reference subject's ground
+/// truth `provisional_synergies.toml`, from crates/synstand-core/assets): what an installed
+/// wheel has without the source tree. (The sweep specs are Python package data.)
 #[pyfunction]
 fn embedded_file(name: &str) -> PyResult<String> {
     synstand_core::load::embedded_text(name).map(str::to_string).map_err(err)

@@ -68,7 +68,7 @@ def register(group: click.Group) -> None:
 
         Each run's trajectory is saved as OUT/fig8_<shift>.parquet; the table as OUT/fig8_summary.parquet.
         """
-        res = fig8.run(fig8.spec_path(spec, out_dir), out_dir, model_path, synergies)
+        res = fig8.run(spec, out_dir, model_path, synergies)
         key, model, rows, out = res.key, res.model, res.rows, res.out
         table = Table(
             title=f"Fig. 8: {key} (λ = {model.get('postural.delay_s') * 1000:.0f} ms, η = "

@@ -21,23 +21,9 @@ from synstand.simulate import Result, simulate, trajectory_frame
 from synstand.sweep.spec import Spec, load_spec
 from synstand.viz import record
 
-#: The default spec (relative to the working folder); the copy embedded in the core is used
-#: where it does not exist (an installed wheel run from any folder).
+#: The default spec: the repository's sweeps/paper_fig8.toml, or from any other folder the copy
+#: bundled with the package (`load_spec` resolves it: `synstand.sweep.spec.resolve_spec`).
 DEFAULT_SPEC = "sweeps/paper_fig8.toml"
-
-
-def spec_path(spec: str | Path, out_dir: str | Path) -> Path:
-    """`spec`, or, for the default spec outside the source tree, the embedded copy written to
-    OUT/paper_fig8.toml."""
-    p = Path(spec)
-    if p.exists() or str(spec) != DEFAULT_SPEC:
-        return p
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    copy = out / p.name
-    copy.write_text(_core.embedded_file(p.name))
-    return copy
-
 
 #: Run length when the spec gives no `sweep.duration_s` (PAPER.md Fig. 8 spans 0–3 s).
 DEFAULT_DURATION_S = 3.0

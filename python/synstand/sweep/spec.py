@@ -1,6 +1,7 @@
 """Sweeps: a TOML spec → points → the Rust engine (rayon, or Dask tasks) → a parquet dataset.
 
-Spec (TOML, see ``sweeps/``)::
+Spec (TOML; the bundled specs are package data, ``synstand/sweeps/*.toml``, linked from the
+repository's ``sweeps/``; docs/sweeps.md is the reference)::
 
     [sweep]
     name = "onset_amplitude_s3"      # required
@@ -37,6 +38,7 @@ import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -372,11 +374,40 @@ def _design(kind: str, n: int, seed: int, axes: list[tuple[str, float, float]]) 
     return np.ascontiguousarray(qmc.scale(u, lo, hi), dtype=np.float64)
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read and validate the spec file at `path`."""
+def bundled_dir() -> Path:
+    """The folder of the sweep specs shipped with the package (`synstand/sweeps`)."""
+    d = resources.files("synstand") / "sweeps"
+    # pip installs a wheel unpacked, so the package data is a folder on disk; the spec's
+    # `sweep.model` is resolved relative to the spec's folder, which needs a real path.
+    if not isinstance(d, Path):
+        raise SynstandError(f"the bundled sweep specs are not a folder on disk ({d}): install unzipped")
+    return d
+
+
+def bundled_specs() -> list[str]:
+    """The names of the bundled sweep specs (`elderly`, `paper_fig8`, ...), sorted."""
+    return sorted(p.stem for p in bundled_dir().glob("*.toml"))
+
+
+def resolve_spec(path: str | Path) -> Path:
+    """`path` if it exists; else, if it names a bundled spec (`sweeps/NAME.toml`, `NAME.toml` or
+    `NAME`), the bundled file, so that the paths of the repository's `sweeps/` work from any
+    folder; else `path` unchanged (reading it then fails naming the bundled specs)."""
     p = Path(path)
+    if p.exists() or p.parent not in (Path("."), Path("sweeps")):
+        return p
+    name = p.name if p.suffix == ".toml" else f"{p.name}.toml"
+    bundled = bundled_dir() / name
+    return bundled if bundled.is_file() else p
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate the spec file at `path` (or the bundled spec it names, `resolve_spec`)."""
+    p = resolve_spec(path)
     try:
         text = p.read_text()
     except OSError as e:
-        raise SynstandError(f"cannot read sweep spec {p}: {e.strerror}") from None
+        raise SynstandError(
+            f"cannot read sweep spec {p}: {e.strerror} (bundled specs: {', '.join(bundled_specs())})"
+        ) from None
     return parse_spec(text, p.resolve())

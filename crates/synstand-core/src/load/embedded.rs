@@ -1,28 +1,28 @@
 //! The model files embedded in the core at build time: the default model, its variants and
-//! their data files.
+//! their data files. They live in the crate (`assets/`, the repository's `models/` links there),
+//! so `cargo package` ships them (tests/package.rs checks the list).
 
 use crate::error::{ModelError, Result};
 use crate::model::Model;
 
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
-pub const DEFAULT_MODEL_TOML: &str = include_str!("../../../../models/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 10] = [
+pub const DEFAULT_MODEL_TOML: &str = include_str!("../../assets/default.toml");
+const EMBEDDED_FILES: [(&str, &str); 9] = [
     ("default.toml", DEFAULT_MODEL_TOML),
-    ("nominal_synergies.toml", include_str!("../../../../models/nominal_synergies.toml")),
-    ("reference_motion.csv", include_str!("../../../../models/reference_motion.csv")),
-    ("reference_impedance.toml", include_str!("../../../../models/reference_impedance.toml")),
-    ("reference_impedance_synergies.toml", include_str!("../../../../models/reference_impedance_synergies.toml")),
-    ("paper_literal.toml", include_str!("../../../../models/paper_literal.toml")),
-    ("own_posture.toml", include_str!("../../../../models/own_posture.toml")),
-    ("extracted_synergies.toml", include_str!("../../../../models/extracted_synergies.toml")),
-    // Not referenced by a model file; embedded so an installed wheel has them (issue 13): the
-    // reference subject's ground truth and the paper's Fig. 8 sweep spec.
-    ("provisional_synergies.toml", include_str!("../../../../models/provisional_synergies.toml")),
-    ("paper_fig8.toml", include_str!("../../../../sweeps/paper_fig8.toml")),
+    ("nominal_synergies.toml", include_str!("../../assets/nominal_synergies.toml")),
+    ("reference_motion.csv", include_str!("../../assets/reference_motion.csv")),
+    ("reference_impedance.toml", include_str!("../../assets/reference_impedance.toml")),
+    ("reference_impedance_synergies.toml", include_str!("../../assets/reference_impedance_synergies.toml")),
+    ("paper_literal.toml", include_str!("../../assets/paper_literal.toml")),
+    ("own_posture.toml", include_str!("../../assets/own_posture.toml")),
+    ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
+    // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
+    // reference subject's ground truth.
+    ("provisional_synergies.toml", include_str!("../../assets/provisional_synergies.toml")),
 ];
 
-/// The text of an embedded file (`models/*` by file name, and `paper_fig8.toml`).
+/// The text of an embedded file (`assets/*`, i.e. `models/*`, by file name).
 pub fn embedded_text(name: &str) -> Result<&'static str> {
     EMBEDDED_FILES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).ok_or_else(|| ModelError::Io {
         path: name.into(),

@@ -6,9 +6,9 @@ use synstand_core::load::DEFAULT_MODEL_TOML;
 use synstand_core::model::Model;
 use synstand_core::skeletal::Vec4;
 
-/// The repository's models folder (the default model's data files).
+/// The crate's model files (assets/, linked from the repository's models/).
 pub fn models_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models")
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
 }
 
 /// Reads the default model's data files from the repository's models folder.

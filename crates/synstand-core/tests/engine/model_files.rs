@@ -290,7 +290,7 @@ fn sampled_patterns_load_and_validate() {
 
 #[test]
 fn embedded_variants_equal_their_files() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     for name in synstand_core::load::VARIANTS {
         let embedded = Model::variant(name).expect("embedded variant loads");
         let file = Model::from_toml_file(&dir.join(format!("{name}.toml"))).expect("variant file loads");
