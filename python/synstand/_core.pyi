@@ -49,7 +49,8 @@ MAX_TRAJECTORY_VALUES: int
 MAX_EXTENDS_DEPTH: int
 MAX_POINTS_PER_CALL: int
 
-class SynstandError(ValueError): ...
+# The base of the hierarchy of synstand.errors, re-exported under its old name.
+from synstand.errors import SynstandError as SynstandError
 
 @final
 class Model:

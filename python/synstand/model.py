@@ -9,6 +9,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from synstand import _core
+from synstand.errors import ModelFileError, ModelFileNotFoundError
 
 #: The largest synergy file read (as the core's model and data files: 64 MiB).
 _MAX_FILE_BYTES = 64 << 20
@@ -108,17 +109,22 @@ class Model:
         """A copy driven by the synergy file at `path` (TOML, see `synstand.synergy`)."""
         p = Path(path)
         try:
+            if not p.exists():
+                raise ModelFileNotFoundError(f"cannot read synergy file {p}: no such file")
             if not p.is_file():
-                raise _core.SynstandError(f"cannot read synergy file {p}: not a regular file")
+                raise ModelFileError(f"cannot read synergy file {p}: not a regular file")
             if p.stat().st_size > _MAX_FILE_BYTES:
-                raise _core.SynstandError(
+                raise ModelFileError(
                     f"cannot read synergy file {p}: larger than the limit of {_MAX_FILE_BYTES >> 20} MiB"
                 )
             text = p.read_text()
+        except ModelFileError:
+            raise
         except OSError as e:
-            raise _core.SynstandError(f"cannot read synergy file {p}: {e.strerror}") from None
+            cls = ModelFileNotFoundError if isinstance(e, FileNotFoundError) else ModelFileError
+            raise cls(f"cannot read synergy file {p}: {e.strerror}") from None
         except UnicodeDecodeError:
-            raise _core.SynstandError(f"cannot read synergy file {p}: not UTF-8 text") from None
+            raise ModelFileError(f"cannot read synergy file {p}: not UTF-8 text") from None
         return Model(self._m.with_synergy_toml(text, str(p)))
 
     # Parameters --------------------------------------------------------------------------

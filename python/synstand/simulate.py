@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Iterable, Mapping, Sequence
 import numpy as np
 
 from synstand import _core
+from synstand.errors import ParameterError
 from synstand.model import Model
 
 if TYPE_CHECKING:
@@ -97,10 +98,10 @@ def _is_number(v: object) -> bool:
 
 def _finite(v: object, what: str, unit: str) -> float:
     if not _is_number(v):
-        raise _core.SynstandError(f"{what} = {v!r}: expected a finite number{unit}, got {type(v).__name__}")
+        raise ParameterError(f"{what} = {v!r}: expected a finite number{unit}, got {type(v).__name__}")
     x = float(v)  # type: ignore[arg-type]
     if not math.isfinite(x):
-        raise _core.SynstandError(
+        raise ParameterError(
             f"{what} = {x}: not a finite number (a synergy left out keeps its nominal value){unit}"
         )
     return x
@@ -118,18 +119,18 @@ def _per_synergy(
         out: list[float | None] = [None] * n
         for k, v in values.items():
             if not isinstance(k, numbers.Integral) or isinstance(k, (bool, np.bool_)) or not 1 <= k <= n:
-                raise _core.SynstandError(
+                raise ParameterError(
                     f"{name}: synergy {k!r} does not exist: keys are synergy numbers, ints in 1..={n}"
                 )
             out[int(k) - 1] = _finite(v, f"{name}[{int(k)}]", u)
         return out
     if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
-        raise _core.SynstandError(
+        raise ParameterError(
             f"{name} = {values!r}: expected {n} numbers (one per synergy) or {{synergy number: number}}"
         )
     vals: list[float | None] = [_finite(v, f"{name}[{j}]", u) for j, v in enumerate(values)]
     if len(vals) != n:
-        raise _core.SynstandError(f"{name}: {len(vals)} values given, the model has {n} synergies")
+        raise ParameterError(f"{name}: {len(vals)} values given, the model has {n} synergies")
     return vals
 
 

@@ -23,6 +23,10 @@ pub enum ModelError {
     #[error("cannot read {path}: {message}")]
     Io { path: String, message: String },
 
+    /// A file that does not exist (Python: `ModelFileNotFoundError`, also an OSError).
+    #[error("cannot read {path}: {message}")]
+    NotFound { path: String, message: String },
+
     #[error(
         "{path}: content hash mismatch (model file says sha256 {expected}, file has {actual}); regenerate the file or update the hash"
     )]

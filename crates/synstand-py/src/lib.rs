@@ -6,10 +6,8 @@
 
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
-use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyType};
 use synstand_core::forward::Engine;
 use synstand_core::inverse::{inverse_dynamics, solve_activations};
 use synstand_core::model::{Model, ParamValue, TemporalPattern, JOINT_NAMES, MUSCLE_NAMES, SEGMENT_NAMES, SWITCH_PATHS};
@@ -20,19 +18,38 @@ use synstand_core::{sim, ModelError};
 
 mod sweep;
 
-create_exception!(
-    _core,
-    SynstandError,
-    PyValueError,
-    "Invalid model, parameter or input (the message names the field, value and allowed range)."
-);
-
-pub(crate) fn err(e: ModelError) -> PyErr {
-    SynstandError::new_err(e.to_string())
+/// A `synstand.errors.<class>` exception with `msg`. The hierarchy is defined in Python
+/// (python/synstand/errors.py: its classes are shown as `synstand.X`, and a missing file is
+/// also an OSError, which a class made here could not be); the class is looked up when raised.
+pub(crate) fn raise(class: &str, msg: String) -> PyErr {
+    Python::attach(|py| {
+        let ty = py.import("synstand.errors").and_then(|m| m.getattr(class)).and_then(|t| Ok(t.cast_into::<PyType>()?));
+        match ty {
+            Ok(ty) => PyErr::from_type(ty, msg),
+            Err(e) => e,
+        }
+    })
 }
 
-fn input_err(msg: String) -> PyErr {
-    SynstandError::new_err(msg)
+/// The Python class of each error variant of the core.
+fn error_class(e: &ModelError) -> &'static str {
+    match e {
+        ModelError::OutOfRange { .. } | ModelError::NotFinite { .. } | ModelError::Invalid { .. } | ModelError::UnknownKey { .. } => {
+            "ParameterError"
+        }
+        ModelError::Parse { .. } | ModelError::Io { .. } => "ModelFileError",
+        ModelError::NotFound { .. } => "ModelFileNotFoundError",
+        ModelError::HashMismatch { .. } => "HashMismatchError",
+    }
+}
+
+pub(crate) fn err(e: ModelError) -> PyErr {
+    raise(error_class(&e), e.to_string())
+}
+
+/// Invalid arguments of a binding (shapes, counts): the base class.
+pub(crate) fn input_err(msg: String) -> PyErr {
+    raise("SynstandError", msg)
 }
 
 /// Run a binding's body so that a panic (a bug: every entry point validates its arguments
@@ -46,7 +63,7 @@ pub(crate) fn guard<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<
                 .map(|s| s.to_string())
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".into());
-            Err(SynstandError::new_err(format!("{what}: internal error (a bug in synstand, please report it): {msg}")))
+            Err(raise("InternalError", format!("{what}: internal error (a bug in synstand, please report it): {msg}")))
         }
     }
 }
@@ -619,7 +636,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(classify, m)?)?;
     m.add_function(wrap_pyfunction!(_guard_selftest, m)?)?;
     sweep::register(m)?;
-    m.add("SynstandError", m.py().get_type::<SynstandError>())?;
+    // The hierarchy's base under its old name (`_core.SynstandError`, same class as synstand's).
+    m.add("SynstandError", m.py().import("synstand.errors")?.getattr("SynstandError")?)?;
     m.add("ENGINE_VERSION", synstand_core::ENGINE_VERSION)?;
     m.add("JOINT_NAMES", JOINT_NAMES.to_vec())?;
     m.add("MUSCLE_NAMES", MUSCLE_NAMES.to_vec())?;

@@ -22,7 +22,7 @@ pub struct PySweepEngine {
 }
 
 fn value_err(msg: String) -> PyErr {
-    crate::SynstandError::new_err(msg)
+    crate::input_err(msg)
 }
 
 /// A point index or count given as a Python int (taken as i128 so that a negative or huge

@@ -31,9 +31,10 @@ lab's own files load through the same reader. The reference subject's mapping is
 Conventions of a `Trial`: markers in the model's sagittal frame (x forward, y up; m), plate forces
 are the force **on the body** (x forward, y up; N), EMG in the file's analog units.
 
-Errors (`TrialError`, a ValueError, with the file name): missing labels (lists what the file has),
-rates different from the mapping's, marker gaps longer than `gaps.max_fill_s` or at the start/end
-of a trial, NaN in analog channels, truncated files (fewer frames than the header announces), an
+Errors (`TrialError`, a SynstandError and so a ValueError, with the file name; a missing file is
+a `TrialNotFoundError`, also an OSError): missing labels (lists what the file has), rates
+different from the mapping's, marker gaps longer than `gaps.max_fill_s` or at the start/end of a
+trial, NaN in analog channels, truncated files (fewer frames than the header announces), an
 analog rate that is not an integer multiple of the marker rate.
 
 Gap filling (documented, never silent): interior NaN runs in a marker's coordinates no longer than
@@ -52,7 +53,7 @@ import numpy as np
 
 from synstand._core import MUSCLE_NAMES
 from synstand._util import toml
-from synstand.errors import TrialError
+from synstand.errors import TrialError, TrialNotFoundError
 
 MARKER_ROLES = ("ankle", "knee", "hip", "lumbar", "shoulder", "head")
 PLATE_ROLES = ("seat", "feet")
@@ -132,7 +133,8 @@ def load_mapping(path: str | Path | None = None) -> dict[str, Any]:
         try:
             d = tomllib.loads(p.read_text())
         except OSError as e:
-            raise TrialError(f"cannot read mapping file {p}: {e.strerror}") from None
+            cls = TrialNotFoundError if isinstance(e, FileNotFoundError) else TrialError
+            raise cls(f"cannot read mapping file {p}: {e.strerror}") from None
         except tomllib.TOMLDecodeError as e:
             raise TrialError(f"mapping file {p}: not valid TOML ({e})") from None
         m = _merge(DEFAULT_MAPPING, d)
@@ -274,7 +276,9 @@ def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None 
     file = p.name
     m = mapping if isinstance(mapping, Mapping) else load_mapping(mapping)
     if not p.is_file():
-        raise TrialError(f"{p}: no such file")
+        if not p.exists():
+            raise TrialNotFoundError(f"{p}: no such file")
+        raise TrialError(f"{p}: not a regular file")
     declared = _declared_size(p)
     if declared is not None and p.stat().st_size < declared[1]:
         raise TrialError(

@@ -16,7 +16,7 @@ import numpy as np
 import polars as pl
 
 from synstand import _core
-from synstand.errors import SynstandError
+from synstand.errors import SweepDirError, SynstandError
 from synstand.sweep import store
 from synstand.sweep.plan import engine_from_plan
 from synstand.sweep.plan import sweep_id as plan_id
@@ -99,7 +99,7 @@ def _dask_chunk(out_dir: str, sweep_id: str, chunk: int, chunk_size: int) -> dic
         out = Path(out_dir)
         plan = json.loads((out / "plan.json").read_text())
         if plan_id(plan) != sweep_id:
-            raise SynstandError(f"{out_dir}: plan.json does not match sweep {sweep_id[:12]}…")
+            raise SweepDirError(f"{out_dir}: plan.json does not match sweep {sweep_id[:12]}…")
         _WORKER_ENGINES[key] = (engine_from_plan(plan, 1), plan)
     engine, plan = _WORKER_ENGINES[key]
     df = _run_chunk(engine, plan, Path(out_dir), chunk, chunk_size)
@@ -164,7 +164,7 @@ def run(
             f"chunk_size = {chunk_size!r} is out of range: allowed an int in 1..={_core.MAX_POINTS_PER_CALL}"
         )
     if out.exists() and not (out / "sweep.json").exists() and is_foreign(out):
-        raise SynstandError(
+        raise SweepDirError(
             f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an "
             "empty or new directory"
         )
@@ -219,7 +219,7 @@ def _check_reproduces(engine: _core.SweepEngine, out: Path, chunk: int, chunk_si
         "chunk"
     )
     if stored.height != 1 or not _bitwise_equal(stored, again):
-        raise SynstandError(
+        raise SweepDirError(
             f"{out}: point {p} re-simulated now differs from its stored row: the engine's "
             "results changed since this "
             "sweep was started. Resuming would mix two engines; start a new sweep directory"

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from synstand import _core
-from synstand.errors import SynstandError
+from synstand.errors import SweepSpecError, SweepSpecNotFoundError, SynstandError
 from synstand.model import Model
 
 #: Boolean model switches: swept as 0/1 (TOML true/false accepted). The core's one list.
@@ -57,8 +57,15 @@ _TRAJ_KEYS = {"points", "every", "stride"}
 _TOP_KEYS = {"sweep", "set", "axes", "design", "trajectories"}
 
 
-def _err(where: str, msg: str) -> SynstandError:
-    return SynstandError(f"{where}: {msg}")
+#: The keys of an axis given as a table: a linspace or a random-design range.
+_RANGE_KEYS = {"start", "stop", "num"}
+_RANDOM_KEYS = {"min", "max"}
+#: Keys that mark a table of [axes] as an (attempted) axis, not a level of dotted keys.
+_AXIS_FORM_HINTS = _RANGE_KEYS | _RANDOM_KEYS | {"step", "values", "n", "end"}
+
+
+def _err(where: str, msg: str) -> SweepSpecError:
+    return SweepSpecError(f"{where}: {msg}")
 
 
 def _is_num(v: Any) -> bool:
@@ -109,7 +116,7 @@ def _flatten_axes(table: Mapping[str, Any], prefix: str = "") -> Iterable[tuple[
     """Dotted paths of [axes]: quoted keys and unquoted (nested) dotted keys alike."""
     for k, v in table.items():
         path = f"{prefix}{k}"
-        if isinstance(v, dict) and v and not (set(v) <= {"start", "stop", "num"} or set(v) <= {"min", "max"}):
+        if isinstance(v, dict) and v and not set(v) & _AXIS_FORM_HINTS:
             yield from _flatten_axes(v, path + ".")
         else:
             yield path, v
@@ -155,7 +162,7 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         hint = " (a key given twice — duplicate axis?)" if "overwrite" in str(e).lower() else ""
-        raise SynstandError(f"{src}: invalid TOML: {e}{hint}") from None
+        raise SweepSpecError(f"{src}: invalid TOML: {e}{hint}") from None
     for k in doc:
         if k not in _TOP_KEYS:
             raise _err(f"{src}: [{k}]", f"unknown table: allowed {sorted(_TOP_KEYS)}")
@@ -170,10 +177,13 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         raise _err(f"{src}: sweep.name", "missing or not a non-empty string")
     duration = sw.get("duration_s")
     if duration is not None:
-        if not _is_num(duration) or not (0 < float(duration) <= 120 and math.isfinite(duration)):
+        if not _is_num(duration):
             raise _err(
-                f"{src}: sweep.duration_s", f"{duration!r} is out of range: allowed a number in (0, 120]"
+                f"{src}: sweep.duration_s",
+                f"{duration!r} ({type(duration).__name__}): expected a number of seconds in (0, 120]",
             )
+        if not (0 < float(duration) <= 120 and math.isfinite(duration)):
+            raise _err(f"{src}: sweep.duration_s", f"{duration!r} is out of range: allowed (0, 120] s")
         duration = float(duration)
     model_path = None
     if "model" in sw:
@@ -247,8 +257,8 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             if len(set(vals)) != len(vals):
                 raise _err(where, f"repeated values in {vals}")
             blocks.append(([p], np.array(vals, dtype=np.float64).reshape(-1, 1)))
-        elif isinstance(v, dict) and set(v) <= {"start", "stop", "num"}:
-            missing = {"start", "stop", "num"} - set(v)
+        elif isinstance(v, dict) and set(v) <= _RANGE_KEYS:
+            missing = _RANGE_KEYS - set(v)
             if missing:
                 raise _err(where, f"missing {sorted(missing)}: a range needs start, stop and num")
             num = _int(f"{where}.num", v["num"])
@@ -262,8 +272,8 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             for i, x in enumerate(grid):
                 _check_value(base, f"{where}[{i}]", p, float(x))
             blocks.append(([p], grid.reshape(-1, 1)))
-        elif isinstance(v, dict) and set(v) <= {"min", "max"}:
-            if set(v) != {"min", "max"}:
+        elif isinstance(v, dict) and set(v) <= _RANDOM_KEYS:
+            if set(v) != _RANDOM_KEYS:
                 raise _err(where, "a random-design axis needs both min and max")
             lo = _check_value(base, f"{where}.min", p, v["min"])
             hi = _check_value(base, f"{where}.max", p, v["max"])
@@ -273,9 +283,12 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
                 raise _err(where, "a switch (0/1) cannot be a continuous random axis: give [0, 1]")
             random_axes.append((p, lo, hi))
         else:
+            unknown = sorted(set(v) - _RANGE_KEYS - _RANDOM_KEYS) if isinstance(v, dict) else []
             raise _err(
                 where,
-                f"{v!r}: expected a list of values, {{start, stop, num}} or {{min, max}} (with [design])",
+                (f"unknown key(s) {unknown} in {v!r}: " if unknown else f"{v!r}: ")
+                + "expected a list of values, {start, stop, num} (linspace) or {min, max} (random "
+                "design, with [design])",
             )
 
     design = doc.get("design")
@@ -380,7 +393,7 @@ def bundled_dir() -> Path:
     # pip installs a wheel unpacked, so the package data is a folder on disk; the spec's
     # `sweep.model` is resolved relative to the spec's folder, which needs a real path.
     if not isinstance(d, Path):
-        raise SynstandError(f"the bundled sweep specs are not a folder on disk ({d}): install unzipped")
+        raise SweepSpecError(f"the bundled sweep specs are not a folder on disk ({d}): install unzipped")
     return d
 
 
@@ -407,7 +420,8 @@ def load_spec(path: str | Path) -> Spec:
     try:
         text = p.read_text()
     except OSError as e:
-        raise SynstandError(
+        cls = SweepSpecNotFoundError if isinstance(e, FileNotFoundError) else SweepSpecError
+        raise cls(
             f"cannot read sweep spec {p}: {e.strerror} (bundled specs: {', '.join(bundled_specs())})"
         ) from None
     return parse_spec(text, p.resolve())

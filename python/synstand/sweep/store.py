@@ -32,7 +32,7 @@ import polars as pl
 from synstand import _core
 from synstand._util.atomic import atomic_write, write_json, write_text
 from synstand._util.provenance import versions
-from synstand.errors import SynstandError
+from synstand.errors import SweepDirError, SynstandError
 from synstand.model import Model
 from synstand.sweep.plan import (
     FORMAT_VERSION,
@@ -121,7 +121,7 @@ class DirectoryLock:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(self.fd)
-            raise SynstandError(
+            raise SweepDirError(
                 f"{self.path.parent}: another synstand sweep is writing into this directory"
             ) from None
         return self
@@ -164,11 +164,11 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
             manifest = json.loads(manifest_path.read_text())
             old_plan = json.loads((out / "plan.json").read_text())
         except (OSError, ValueError) as e:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{out}: unreadable sweep.json/plan.json ({e}); not a synstand sweep directory?"
             ) from None
         if manifest.get("sweep_id") != sid:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{out} holds a different sweep ('{manifest.get('name')}', "
                 f"{manifest.get('n_points')} points): "
                 f"{differences(old_plan, plan)} differ. Use another --out directory, or delete "
@@ -176,12 +176,12 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
             )
         stored = manifest["chunk_size"]
         if chunk_size is not None and chunk_size != stored:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{out} was written with chunk size {stored}: resume with --chunk-size {stored} (or omit it)"
             )
         return old_plan, manifest, model
     if is_foreign(out):
-        raise SynstandError(
+        raise SweepDirError(
             f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an "
             "empty or new directory"
         )
@@ -234,9 +234,9 @@ def read_manifest(d: Path) -> dict:
     try:
         return json.loads((d / "sweep.json").read_text())
     except FileNotFoundError:
-        raise SynstandError(f"{d}: not a synstand sweep directory (no sweep.json)") from None
+        raise SweepDirError(f"{d}: not a synstand sweep directory (no sweep.json)") from None
     except ValueError as e:
-        raise SynstandError(f"{d}/sweep.json: unreadable ({e})") from None
+        raise SweepDirError(f"{d}/sweep.json: unreadable ({e})") from None
 
 
 def info(dir: str | Path) -> dict[str, Any]:
@@ -260,7 +260,7 @@ def _scan(
     read_manifest(d)
     files = sorted((d / folder).glob(pattern))
     if not files:
-        raise SynstandError(f"{d}: {missing}")
+        raise SweepDirError(f"{d}: {missing}")
     lf = pl.scan_parquet(files).sort(*sort)
     return lf if lazy else lf.collect()
 

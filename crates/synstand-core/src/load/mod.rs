@@ -33,7 +33,10 @@ pub const MAX_FILE_BYTES: u64 = 64 << 20;
 pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
     use std::io::Read;
     let io = |message: String| ModelError::Io { path: path.display().to_string(), message };
-    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => ModelError::NotFound { path: path.display().to_string(), message: e.to_string() },
+        _ => io(e.to_string()),
+    })?;
     if !meta.is_file() {
         return Err(io("not a regular file".into()));
     }
