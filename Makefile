@@ -4,26 +4,32 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.synstand-installed
 
-.PHONY: setup demo test test-fast test-rust test-python lint bench bench-rss nominal clean
+.PHONY: setup demo reproduce test test-fast test-rust test-python lint bench bench-rss nominal clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-# Install the Python dependencies (pinned in pyproject.toml) and build the Rust extension.
-# (pip builds the extension in release mode through maturin, the PEP 517 backend.)
+# Cargo profile of the development build (setup, test, lint): see Cargo.toml. The wheel
+# (`pip install .`) and `make bench` use the release profile (fat LTO).
+DEV_PROFILE := ci
+
+# Install the Python dependencies (pyproject.toml) and build the Rust extension (pip builds it
+# through maturin, the PEP 517 backend, here in the quick-to-compile profile).
 $(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates -type f -not -path '*/target/*' 2>/dev/null)
-	$(BIN)/pip install --quiet -e ".[dev,bench]"
+	MATURIN_PEP517_ARGS="--profile $(DEV_PROFILE)" $(BIN)/pip install --quiet -e ".[dev,bench]"
 	touch $(STAMP)
 
 setup: $(STAMP)
 
 ## The main job: the paper's Fig. 8 experiment (δ3 ∈ {−100, −50, 0, 50, 100} ms) with the
-## default model's nominal synergies (table, out/fig8_*.parquet, out/paper_fig8.rrd); then the
-## whole study: reference subject → C3D → extraction → Fig. 8 with the extracted synergies →
-## figures, claims table and recordings in out/reproduce/report.md.
+## default model's nominal synergies: its table once, out/fig8_*.parquet, out/paper_fig8.rrd.
 demo: setup
 	$(BIN)/synstand fig8 sweeps/paper_fig8.toml --out out
+
+## The whole study: reference subject → C3D → extraction → Fig. 8 with the extracted synergies →
+## figures, claims table and recordings in out/reproduce/report.md (several minutes).
+reproduce: setup
 	$(BIN)/synstand reproduce --out out/reproduce
 	$(BIN)/synstand fig8 sweeps/paper_fig8.toml --synergies out/reproduce/synergies.toml --out out/extracted --no-rrd
 
@@ -35,7 +41,7 @@ test-fast: setup lint test-rust
 	$(BIN)/python -m pytest -q -m "not slow"
 
 test-rust:
-	cargo test --workspace --exclude synstand-py --release
+	cargo test --workspace --exclude synstand-py --profile $(DEV_PROFILE)
 
 test-python: setup
 	$(BIN)/python -m pytest -q
@@ -50,17 +56,19 @@ lint: setup
 	$(BIN)/python -m mypy.stubtest synstand._core
 	$(BIN)/python tools/check_layers.py
 	cargo fmt --all -- --check
-	PYO3_PYTHON=$(abspath $(BIN)/python) cargo clippy --workspace --all-targets -- -D warnings
+	PYO3_PYTHON=$(abspath $(BIN)/python) cargo clippy --workspace --all-targets --profile $(DEV_PROFILE) -- -D warnings
 
 ## Benchmarks (numbers in the README): criterion, simulate vs MuJoCo, sweeps, extraction.
 ## `make bench-rss` adds the 100,000-point peak-RSS sweep (several minutes).
 bench: setup
+	$(BIN)/maturin develop --release --quiet  # the extension with fat LTO, as the wheel has it
 	cargo bench -p synstand-core --bench engine
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_sweep.py --rss-points 0
 	$(BIN)/python benchmarks/bench_extract.py
 
 bench-rss: setup
+	$(BIN)/maturin develop --release --quiet
 	$(BIN)/python benchmarks/bench_sweep.py
 
 ## Regenerate the reference motion and nominal synergies (models/), reproducibly. The tools live in

@@ -25,14 +25,15 @@ def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 900) -
 
 def test_wheel_in_a_fresh_venv_runs_the_main_commands(repo_root: Path, tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    # A release build without fat LTO is enough to test packaging (same code, faster to build);
-    # the repository's target folder keeps the dependencies compiled between runs.
-    env.update(CARGO_PROFILE_RELEASE_LTO="off", CARGO_PROFILE_RELEASE_CODEGEN_UNITS="16")
+    # The quick-to-compile profile of `make setup` is enough to test packaging (same code, no fat
+    # LTO); the repository's target folder keeps it compiled between runs.
     env.setdefault("CARGO_TARGET_DIR", str(repo_root / "target"))
     dist = tmp_path / "dist"
     maturin = [sys.executable, "-m", "maturin"]
     _run(
-        [*maturin, "build", "--release", "--out", str(dist), "--interpreter", sys.executable], repo_root, env
+        [*maturin, "build", "--profile", "ci", "--out", str(dist), "--interpreter", sys.executable],
+        repo_root,
+        env,
     )
     (wheel,) = dist.glob("synstand-*.whl")
     venv = tmp_path / "venv"
