@@ -17,7 +17,7 @@ DEV_PROFILE := ci
 # Install the Python dependencies (pyproject.toml) and build the Rust extension (pip builds it
 # through maturin, the PEP 517 backend, here in the quick-to-compile profile).
 $(STAMP): $(BIN)/python pyproject.toml Cargo.toml Cargo.lock $(shell find crates -type f -not -path '*/target/*' 2>/dev/null)
-	MATURIN_PEP517_ARGS="--profile $(DEV_PROFILE)" $(BIN)/pip install --quiet -e ".[dev,bench]"
+	MATURIN_PEP517_ARGS="--profile $(DEV_PROFILE)" $(BIN)/pip install --quiet -e ".[dev,bench,all]"
 	touch $(STAMP)
 
 setup: $(STAMP)

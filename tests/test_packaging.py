@@ -84,3 +84,38 @@ def test_a_missing_spec_names_the_bundled_ones(tmp_path: Path, monkeypatch: pyte
     monkeypatch.chdir(tmp_path)
     with pytest.raises(synstand.SynstandError, match=r"no_such\.toml.*bundled specs: .*paper_fig8"):
         sweep.load_spec("sweeps/no_such.toml")
+
+
+def test_the_version_has_one_place(repo_root: Path) -> None:
+    import tomllib
+    from importlib.metadata import version
+
+    project = tomllib.loads((repo_root / "pyproject.toml").read_text())["project"]
+    assert "version" not in project and "version" in project["dynamic"]
+    cargo = tomllib.loads((repo_root / "Cargo.toml").read_text())["workspace"]["package"]["version"]
+    assert synstand.__version__ == synstand.ENGINE_VERSION == version("synstand") == cargo
+
+
+def test_dependencies_are_ranges_except_the_documented_pins(repo_root: Path) -> None:
+    import tomllib
+
+    project = tomllib.loads((repo_root / "pyproject.toml").read_text())["project"]
+    deps = project["dependencies"] + [d for ds in project["optional-dependencies"].values() for d in ds]
+    pinned = {d.split("==")[0] for d in deps if "==" in d}
+    assert pinned == {"rerun-sdk"}  # the .rrd format: the reason is in pyproject.toml
+    assert {"rerun", "dask", "c3d", "plots"} <= set(project["optional-dependencies"])
+
+
+def test_a_missing_extra_is_one_line_naming_it(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import sys
+
+    from synstand.data import c3d
+
+    monkeypatch.setitem(sys.modules, "ezc3d", None)  # `import ezc3d` now fails as if not installed
+    trial = tmp_path / "t.c3d"
+    trial.write_bytes(b"\0" * 512)
+    with pytest.raises(
+        synstand.MissingDependencyError, match=r"needs ezc3d.*pip install 'synstand\[c3d\]'"
+    ) as e:
+        c3d.read_trial(trial)
+    assert isinstance(e.value, ImportError)

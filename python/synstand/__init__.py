@@ -5,6 +5,7 @@ from synstand._util.provenance import SYNSTAND_VERSION
 from synstand.errors import (
     HashMismatchError,
     InternalError,
+    MissingDependencyError,
     ModelFileError,
     ModelFileNotFoundError,
     ParameterError,
@@ -26,6 +27,7 @@ __all__ = [
     "SWITCH_PATHS",
     "HashMismatchError",
     "InternalError",
+    "MissingDependencyError",
     "Model",
     "ModelFileError",
     "ModelFileNotFoundError",

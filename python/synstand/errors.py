@@ -13,6 +13,7 @@ error.rs → crates/synstand-py/src/lib.rs `err`):
     ├── SweepSpecError            a sweep spec (TOML) that is invalid
     │   └── SweepSpecNotFoundError    ... because it does not exist (also a FileNotFoundError)
     ├── SweepDirError             a sweep output folder that is not, or not this, sweep's
+    ├── MissingDependencyError    an optional dependency (an extra) is not installed (an ImportError)
     └── InternalError             a bug in synstand (a panic of the core): please report it
 
 This module imports nothing of the package: the core looks its classes up when it raises.
@@ -23,6 +24,7 @@ from __future__ import annotations
 __all__ = [
     "HashMismatchError",
     "InternalError",
+    "MissingDependencyError",
     "ModelFileError",
     "ModelFileNotFoundError",
     "ParameterError",
@@ -75,6 +77,10 @@ class SweepDirError(SynstandError):
     """A sweep output folder that is not a sweep's, or holds another sweep."""
 
 
+class MissingDependencyError(SynstandError, ImportError):
+    """An optional dependency is not installed; the message names the extra that installs it."""
+
+
 class InternalError(SynstandError):
     """A bug in synstand (e.g. a panic of the core); the message asks for a report."""
 
@@ -91,6 +97,7 @@ for _cls in (
     SweepSpecError,
     SweepSpecNotFoundError,
     SweepDirError,
+    MissingDependencyError,
     InternalError,
 ):
     _cls.__module__ = "synstand"

@@ -42,6 +42,19 @@ def test_wheel_in_a_fresh_venv_runs_the_main_commands(repo_root: Path, tmp_path:
     _run([str(py), "-m", "pip", "install", "--quiet", str(wheel)], tmp_path, env)
     work = tmp_path / "elsewhere"
     work.mkdir()
+    # The default install (no extras) runs the main job; a step that needs an extra says which.
+    _run([str(exe), "fig8", "--no-rrd", "--out", "bare"], work, env)
+    p = subprocess.run(
+        [str(exe), "subject", "generate", "--trials", "1", "--out", "s0"],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 2 and "pip install 'synstand[c3d]'" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr and "synstand[c3d]" in p.stderr.strip().splitlines()[-1], p.stderr
+    _run([str(py), "-m", "pip", "install", "--quiet", f"{wheel}[all]"], tmp_path, env)
     origin = _run([str(py), "-c", "import synstand; print(synstand.__file__)"], work, env)
     assert str(repo_root) not in origin, origin
     _run([str(exe), "fig8", "--no-rrd", "--out", "f8"], work, env)

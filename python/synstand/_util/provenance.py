@@ -7,8 +7,9 @@ from importlib.metadata import PackageNotFoundError, version
 
 from synstand._core import ENGINE_VERSION
 
-#: The package version (pyproject.toml's).
-SYNSTAND_VERSION = "0.3.0"
+#: The package version: the Cargo workspace's, as the engine's and the wheel's (maturin reads it
+#: from Cargo.toml): one place.
+SYNSTAND_VERSION = ENGINE_VERSION
 
 
 def versions(*distributions: str, with_platform: bool = False) -> dict[str, str]:

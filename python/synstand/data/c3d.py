@@ -54,6 +54,7 @@ import numpy as np
 from synstand._core import MUSCLE_NAMES
 from synstand._util import toml
 from synstand.errors import TrialError, TrialNotFoundError
+from synstand.extras import require
 
 MARKER_ROLES = ("ankle", "knee", "hip", "lumbar", "shoulder", "head")
 PLATE_ROLES = ("seat", "feet")
@@ -270,7 +271,7 @@ def _declared_size(path: Path) -> tuple[int, int] | None:
 
 def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None = None) -> Trial:
     """Read one C3D trial into a `Trial` using a label mapping (dict, path, or None = default)."""
-    import ezc3d
+    ezc3d = require("ezc3d", "c3d", "reading and writing C3D trials")
 
     p = Path(path)
     file = p.name
@@ -395,7 +396,7 @@ def write_trial(path: str | Path, trial: Trial, mapping: Mapping[str, Any] | Non
     """Write a `Trial` as C3D (markers in mm; the mapping's labels and axes; lateral axis = 0).
 
     `trial.meta` goes into a `SYNSTAND` parameter group (strings)."""
-    import ezc3d
+    ezc3d = require("ezc3d", "c3d", "reading and writing C3D trials")
 
     m = mapping if mapping is not None else DEFAULT_MAPPING
     rate_a_per = trial.analog_rate_hz / trial.marker_rate_hz

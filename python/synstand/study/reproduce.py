@@ -45,6 +45,7 @@ from synstand.data import c3d, extract, subject
 from synstand.data import emg as emg_mod
 from synstand.data import kinematics as kin
 from synstand.data.synergy_file import PROVENANCE_DISTRIBUTIONS, read_synergy_toml, write_synergy_toml
+from synstand.extras import require
 from synstand.model import Model
 from synstand.simulate import Result, Trajectory, simulate
 from synstand.study.claims import claims
@@ -212,6 +213,9 @@ def run(
     """The whole study into `out` (see the module doc). `quick`: 5 trials, 2 NMF restarts, N ≤ 6,
     recordings at 10 ms (for tests); else 17 trials, 10 restarts, N = 1 … 8, every 1 ms frame."""
     t_start = time.perf_counter()
+    # Its optional dependencies first, before minutes of work (pyproject.toml's extras).
+    require("ezc3d", "c3d", "synstand reproduce (C3D trials)")
+    require("matplotlib", "plots", "synstand reproduce (figures)")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "runs").mkdir(exist_ok=True)

@@ -17,6 +17,7 @@ import polars as pl
 
 from synstand import _core
 from synstand.errors import SweepDirError, SynstandError
+from synstand.extras import require
 from synstand.sweep import store
 from synstand.sweep.plan import engine_from_plan
 from synstand.sweep.plan import sweep_id as plan_id
@@ -247,7 +248,12 @@ def _run_dask(
     counts: dict,
     progress: Callable[[int], Any],
 ) -> tuple[str, int]:
-    from dask.distributed import Client, LocalCluster, as_completed
+    distributed = require("dask.distributed", "dask", "--dask (distributed sweeps)")
+    Client, LocalCluster, as_completed = (
+        distributed.Client,
+        distributed.LocalCluster,
+        distributed.as_completed,
+    )
 
     cluster = None
     if address.startswith("local:"):

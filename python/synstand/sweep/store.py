@@ -17,7 +17,7 @@ running the chunks whose part is missing.
 
 from __future__ import annotations
 
-import fcntl
+import fcntl  # POSIX only (Linux, macOS): the writer lock of a sweep folder (pyproject classifiers)
 import json
 import os
 import time

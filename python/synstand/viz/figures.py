@@ -20,19 +20,27 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+import polars as pl
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import polars as pl  # noqa: E402
-from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+from synstand._core import JOINT_NAMES, MUSCLE_NAMES
+from synstand.data.patterns import trapezoid
+from synstand.extras import require
+from synstand.sweep.maps import PAPER_AXIS, Slice
+from synstand.viz.style import LABEL_COLOURS, SHIFT_COLOURS, STRATEGY_COLOURS
 
-from synstand._core import JOINT_NAMES, MUSCLE_NAMES  # noqa: E402
-from synstand.data.patterns import trapezoid  # noqa: E402
-from synstand.sweep.maps import PAPER_AXIS, Slice  # noqa: E402
-from synstand.viz.style import LABEL_COLOURS, SHIFT_COLOURS, STRATEGY_COLOURS  # noqa: E402
+# matplotlib is the `plots` extra: without it this module imports, and drawing a figure fails with
+# one line naming the extra (`require`).
+try:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+except ModuleNotFoundError as e:
+    if e.name != "matplotlib":
+        raise
 
 DPI = 110
 STRIP_SHIFTS = (-0.10, -0.05, 0.05)
@@ -293,6 +301,7 @@ def all_figures(
     out: Path, summary: Mapping[str, Any], ex: Any, sets: Mapping[str, Any], trials: Mapping[str, np.ndarray]
 ) -> dict[str, Path]:
     """Figures 4–8 of one reproduction into `out`: {figure key: path}."""
+    require("matplotlib", "plots", "drawing the figures")
     figs = {"fig4": fig4(out / "fig4_r2.png", summary), "fig5": fig5(out / "fig5_synergies.png", summary, ex)}
     for key, sr in sets.items():
         figs[f"fig6_{key}"] = fig6(out / f"fig6_torques_{key}.png", key, sr.nominal)
@@ -353,6 +362,7 @@ def strategy_map(
     facet_value: float | None = None,
 ) -> Path:
     """Two panels per facet value: outcome (label, or share stood_up if aggregated) and strategy."""
+    require("matplotlib", "plots", "drawing the strategy map")
     facets: list[float | None] = [None]
     if sl.facet is not None:
         facets = [float(v) for v in np.sort(sl.cells["facet"].unique().to_numpy())]
