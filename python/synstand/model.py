@@ -9,6 +9,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from synstand import _core
+from synstand._util.files import read_text_bounded
 from synstand.errors import ModelFileError, ModelFileNotFoundError
 
 #: The largest synergy file read (as the core's model and data files: 64 MiB).
@@ -108,23 +109,7 @@ class Model:
     def with_synergies(self, path: str | Path) -> Model:
         """A copy driven by the synergy file at `path` (TOML, see `synstand.synergy`)."""
         p = Path(path)
-        try:
-            if not p.exists():
-                raise ModelFileNotFoundError(f"cannot read synergy file {p}: no such file")
-            if not p.is_file():
-                raise ModelFileError(f"cannot read synergy file {p}: not a regular file")
-            if p.stat().st_size > _MAX_FILE_BYTES:
-                raise ModelFileError(
-                    f"cannot read synergy file {p}: larger than the limit of {_MAX_FILE_BYTES >> 20} MiB"
-                )
-            text = p.read_text()
-        except ModelFileError:
-            raise
-        except OSError as e:
-            cls = ModelFileNotFoundError if isinstance(e, FileNotFoundError) else ModelFileError
-            raise cls(f"cannot read synergy file {p}: {e.strerror}") from None
-        except UnicodeDecodeError:
-            raise ModelFileError(f"cannot read synergy file {p}: not UTF-8 text") from None
+        text = read_text_bounded(p, "synergy file", _MAX_FILE_BYTES, (ModelFileError, ModelFileNotFoundError))
         return Model(self._m.with_synergy_toml(text, str(p)))
 
     # Parameters --------------------------------------------------------------------------

@@ -56,6 +56,11 @@ COMMANDS = {
         "synstand.cli.calibrate",
         "Derive the nominal synergies of the closed-loop model by the calibration rule.",
     ),
+    "ensemble": (
+        "synstand.cli.ensemble",
+        "The paper's Fig. 8 pattern and the δ3 boundaries (bisection to 0.5 ms) of each ensemble "
+        "member: ensemble.json, ensemble.md and ensemble_bands.png in OUT.",
+    ),
 }
 #: Each command's module (as before `COMMANDS`).
 COMMAND_MODULES = {name: module for name, (module, _) in COMMANDS.items()}

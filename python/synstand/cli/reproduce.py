@@ -8,7 +8,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from synstand.cli._common import progress_bar, stage_progress
+from synstand.cli._common import FORCE_OPTION, check_output, progress_bar, stage_progress
 from synstand.study import reproduce
 from synstand.study.metrics import SYNTHETIC_NOTE
 
@@ -49,11 +49,27 @@ from synstand.study.metrics import SYNTHETIC_NOTE
     "synergies are the nominal set",
 )
 @click.option("--no-record", is_flag=True, help="do not write the Rerun recordings")
+@click.option(
+    "--ensemble/--no-ensemble",
+    "with_ensemble",
+    default=None,
+    help="Fig. 8 and its δ3 boundaries over issue 8's ensemble (default: on, off with --quick; "
+    "≈ 1–2 min on 2 cores)",
+)
+@FORCE_OPTION
 def reproduce_cmd(
-    trials_dir: Path | None, out: Path, quick: bool, seed: int, model_path: Path | None, no_record: bool
+    trials_dir: Path | None,
+    out: Path,
+    quick: bool,
+    seed: int,
+    model_path: Path | None,
+    no_record: bool,
+    with_ensemble: bool | None,
+    force: bool,
 ) -> None:
     """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's
     claims checked."""
+    check_output(out, [trials_dir, model_path], force=force)
     con = Console()
     with progress_bar() as prog:
         cb = stage_progress(prog)
@@ -66,8 +82,9 @@ def reproduce_cmd(
             record=not no_record,
             model_path=model_path,
             progress=cb,
+            with_ensemble=with_ensemble,
         )
-    t = Table(title="the paper's claims (PAPER.md §9), recomputed by this run", show_lines=True)
+    t = Table(title="the paper's claims (docs/model.md §9), recomputed by this run", show_lines=True)
     for c in ("claim", "paper", "extracted synergies", "holds", "nominal synergies", "holds"):
         t.add_column(c, overflow="fold")
     colour = {"yes": "green", "no": "red", "n/a": "dim"}

@@ -21,9 +21,11 @@ from rich.table import Table
 from rich.text import Text
 
 from synstand import _core, sweep
+from synstand.cli._common import FORCE_OPTION, check_output
 from synstand.errors import SynstandError
+from synstand.model import Model
 from synstand.sweep import maps
-from synstand.viz import figures
+from synstand.viz import figures, style
 
 
 def _fmt_s(s: float) -> str:
@@ -58,6 +60,11 @@ def _progress():
 
 def _print_summary(report, out: Path) -> None:
     con = Console()
+    for c, problem in report.refused_chunks.items():
+        click.echo(
+            f"refused {sweep.part_path(out, c)}: {problem}; re-ran chunk {c} (old files kept as *.refused)",
+            err=True,
+        )
     df = sweep.load(out, lazy=True)
     total = df.select(pl.len()).collect().item()
     t = Table(title=f"sweep '{report.name}' → {out}  ({total}/{report.n_points} points stored)")
@@ -122,6 +129,13 @@ def _print_summary(report, out: Path) -> None:
     "synstand build and DIR at the same path), or local:N one-thread worker processes. "
     "--threads is then unused.",
 )
+@click.option(
+    "--allow-large",
+    is_flag=True,
+    help=f"Allow a sweep of more than {sweep.MAX_SWEEP_POINTS:,} points (run chunk by chunk; "
+    "check its time with --dry-run first).",
+)
+@FORCE_OPTION
 def sweep_cmd(
     spec: Path,
     out: Path | None,
@@ -129,11 +143,13 @@ def sweep_cmd(
     chunk_size: int | None,
     dry_run: bool,
     dask_address: str | None,
+    allow_large: bool,
+    force: bool,
 ) -> None:
     """Run the sweep SPEC (TOML) into --out DIR, resumably."""
     s = sweep.load_spec(spec)
     if dry_run:
-        est = sweep.estimate(s, threads)
+        est = sweep.estimate(s, threads, allow_large=allow_large)
         cs = chunk_size or s.chunk_size or sweep.DEFAULT_CHUNK_SIZE
         n = est["n_points"]
         click.echo(
@@ -151,6 +167,8 @@ def sweep_cmd(
         return
     if out is None:
         raise click.UsageError("--out DIR is required (unless --dry-run)")
+    if not (out / "sweep.json").is_file():  # (resuming: the folder is this sweep's)
+        check_output(out, [spec], force=force)  # not the spec, not inside another sweep's folder
     # The bar starts at the first progress report, i.e. once the directory checks passed.
     bar: dict = {}
 
@@ -162,7 +180,15 @@ def sweep_cmd(
         bar["p"].update(bar["t"], completed=done, total=total)
 
     try:
-        report = sweep.run(s, out, threads=threads, chunk_size=chunk_size, dask=dask_address, progress=update)
+        report = sweep.run(
+            s,
+            out,
+            threads=threads,
+            chunk_size=chunk_size,
+            dask=dask_address,
+            progress=update,
+            allow_large=allow_large,
+        )
     finally:
         if bar:
             bar["p"].stop()
@@ -213,6 +239,12 @@ def _parse_fix(values: tuple[str, ...]) -> dict[str, float]:
     default=None,
     help="PNG file (default DIR/map_<x>_<y>.png).",
 )
+@click.option(
+    "--table",
+    is_flag=True,
+    help="Also print the tables: outcome shares per axis value and every boundary in the slice.",
+)
+@FORCE_OPTION
 def map_cmd(
     dir: Path,
     x: str,
@@ -222,8 +254,14 @@ def map_cmd(
     aggregate: bool,
     bins: int,
     out: Path | None,
+    table: bool,
+) -> None:
+    """Strategy map of a 2-D slice of the sweep in DIR (PNG) and a short summary (--table: tables)."""
+    force: bool,
 ) -> None:
     """Strategy map of a 2-D slice of the sweep in DIR, with summary tables."""
+    if out is not None:
+        check_output(out, [dir], force=force, sweep=dir)
     info = sweep.info(dir)
     df = sweep.load(dir)
     nominal = sweep.nominal_values(dir)
@@ -235,16 +273,21 @@ def map_cmd(
     title = f"{info['name']}: {sl.n_points} points in the slice" + (
         "" if info["complete"] else f" (incomplete: {info['chunks_done']}/{info['n_chunks']} chunks)"
     )
-    figures.strategy_map(sl, out, title, paper)
-    with pl.Config(tbl_rows=200, tbl_cols=20, tbl_width_chars=160, fmt_str_lengths=40):
-        click.echo(f"slice: {sl.describe()}")
-        for a in [a for a in (x, y, facet) if a]:
-            click.echo(f"\nper value of {a} (over all {df.height} stored points):")
-            click.echo(maps.axis_table(df, a))
-        click.echo("\nstrategy boundaries in the slice (along x):")
-        click.echo(maps.boundaries(sl, "strategy"))
-        click.echo("\nlabel boundaries in the slice (along x):")
-        click.echo(maps.boundaries(sl, "label"))
+    figures.strategy_map(sl, out, title, paper, units=style.parameter_units(Model.default()))
+    click.echo(f"slice: {sl.describe()}")
+    for line in maps.summary_lines(sl):
+        click.echo(line)
+    if table:
+        with pl.Config(tbl_rows=200, tbl_cols=20, tbl_width_chars=160, fmt_str_lengths=40):
+            for a in [a for a in (x, y, facet) if a]:
+                click.echo(f"\nper value of {a} (over all {df.height} stored points):")
+                click.echo(maps.axis_table(df, a))
+            click.echo("\nstrategy boundaries in the slice (along x):")
+            click.echo(maps.boundaries(sl, "strategy"))
+            click.echo("\nlabel boundaries in the slice (along x):")
+            click.echo(maps.boundaries(sl, "label"))
+    else:
+        click.echo("(--table: outcome shares per axis value and every boundary)")
     if paper:
         click.echo(
             "\npaper's Fig. 8 points marked: " + "; ".join(f"({px:g}, {py:g}) {lab}" for px, py, lab in paper)

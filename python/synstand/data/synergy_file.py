@@ -12,7 +12,9 @@ import numpy as np
 
 from synstand._core import MUSCLE_NAMES
 from synstand._util import toml
+from synstand._util.files import read_text_bounded
 from synstand._util.provenance import versions
+from synstand.errors import ModelFileError, ModelFileNotFoundError
 
 #: The libraries a synergy file's provenance lists (`provenance.versions`).
 PROVENANCE_DISTRIBUTIONS = ("numpy", "scipy", "scikit-learn", "ezc3d")
@@ -69,7 +71,9 @@ def write_synergy_toml(
 
 def read_synergy_toml(path: str | Path) -> dict[str, Any]:
     """The file as data: {provenance, W (12 × N), patterns (list of dicts)}."""
-    d = tomllib.loads(Path(path).read_text())
+    d = tomllib.loads(
+        read_text_bounded(path, "synergy file", errors=(ModelFileError, ModelFileNotFoundError))
+    )
     syn = d.get("synergy", [])
     w = np.zeros((len(MUSCLE_NAMES), len(syn)))
     pats = []

@@ -30,15 +30,19 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
+import polars as pl
 import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
+from synstand._util.atomic import write_text
+from synstand._util.files import read_text_bounded, sha256_file
 from synstand.model import Model
 from synstand.simulate import Result
+from synstand.viz.blueprints import TIMELINE as TIMELINE_NAME
 from synstand.viz.blueprints import blueprint_multi, blueprint_single
 from synstand.viz.entities import FORCE_SCALE_M_PER_N, frame_indices, log_run, synergy_names
-from synstand.viz.style import RUN_COLOUR_NAMES, RUN_COLOURS, Rgb, fmt_value, run_colours
+from synstand.viz.style import PALETTE, Rgb, fmt_value
 
 APPLICATION_ID = "synstand"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
@@ -78,9 +82,7 @@ def _summary_markdown(runs: Sequence[tuple[str, Model, Result]], colours: Sequen
     lines = [f"# {title}", "", head, "|---|---|---|---|---|---|---|---|"]
     for (name, _m, r), c in zip(runs, colours):
         o, mt = r.outcome, r.outcome.metrics
-        cname = (
-            RUN_COLOUR_NAMES[RUN_COLOURS.index(c)] if c in RUN_COLOURS else f"#{c[0]:02x}{c[1]:02x}{c[2]:02x}"
-        )
+        cname = PALETTE.run_colour_name(c)
         lines.append(
             f"| `{name}` | {cname} | `{o.label}` | `{o.strategy}` | {fmt_value(o.stays_up)} | "
             f"{fmt_value(mt.get('seat_off_time_s', float('nan')))} | "
@@ -121,12 +123,22 @@ class _Recording:
         self.rec.send_recording_name(name)
 
     def close(self, ok: bool) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
-        if ok:
-            os.replace(self.tmp, self.path)
-        else:
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+            if ok:
+                if not self.tmp.is_file():  # the writer could not create it (read-only, full)
+                    raise OSError(f"{self.path}: cannot write the recording in {self.path.parent}")
+                # The content hash beside it (`sha256sum -c` format), read by `check_rrd`.
+                write_text(hash_path(self.path), f"{sha256_file(self.tmp)}  {self.path.name}\n")
+                os.replace(self.tmp, self.path)
+        finally:
             self.tmp.unlink(missing_ok=True)
+
+
+def hash_path(rrd: Path) -> Path:
+    """X.rrd.sha256 beside X.rrd: the recording's sha256, written with it."""
+    return rrd.with_name(rrd.name + ".sha256")
 
 
 def write_run(
@@ -170,7 +182,7 @@ def write_runs(
     dup = sorted({r[0] for r, n in zip(runs, names) if names.count(n) > 1})
     if dup:
         raise ValueError(f"write_runs: duplicate run names {dup}")
-    colours = run_colours(len(runs))
+    colours = PALETTE.run_colours(len(runs))
     n_syn = max(m.n_synergies for _, m, _ in runs)
     title = title or f"synstand: {len(runs)} runs"
     widest = max((m for _, m, _ in runs), key=lambda m: m.n_synergies)
@@ -208,9 +220,10 @@ def write_runs(
 
 
 def check_rrd(path: str | Path) -> dict[str, Any]:
-    """Open `path` with Rerun's reader and read every chunk. Returns {"entities": sorted paths,
-    "chunks": count, "recordings": count}. Raises OSError / ValueError with a one-line message if
-    the file is missing, empty or not a readable recording."""
+    """Check the content hash written beside `path` (X.rrd.sha256, if there is one), open it
+    with Rerun's reader and read every chunk. Returns {"entities": sorted paths, "chunks": count,
+    "recordings": count, "hash": "verified" or "none beside it"}. Raises OSError / ValueError with
+    a one-line message if the file is missing, empty, altered or not a readable recording."""
     p = Path(path)
     if not p.exists():
         raise OSError(f"{p}: no such file")
@@ -218,6 +231,16 @@ def check_rrd(path: str | Path) -> dict[str, Any]:
         raise OSError(f"{p}: not a file")
     if p.stat().st_size == 0:
         raise ValueError(f"{p}: empty file, not a Rerun recording")
+    hp = hash_path(p)
+    hash_state = "none beside it"
+    if hp.is_file():
+        recorded = read_text_bounded(hp, "content hash", 4096).split()
+        if not recorded or recorded[0] != sha256_file(p):
+            raise ValueError(
+                f"{p}: its content differs from the hash written beside it ({hp.name}): altered "
+                "since it was written (or its writing was interrupted); regenerate it"
+            )
+        hash_state = "verified"
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # e.g. "no footer": the stream below decides
@@ -239,4 +262,28 @@ def check_rrd(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"{p}: not a readable Rerun recording ({msg})") from None
     if chunks == 0:
         raise ValueError(f"{p}: the recording holds no data")
-    return {"entities": sorted(entities), "chunks": chunks, "recordings": len(recs)}
+    return {"entities": sorted(entities), "chunks": chunks, "recordings": len(recs), "hash": hash_state}
+
+
+def read_scalars(path: str | Path, prefix: str = "/") -> pl.DataFrame:
+    """Every time series (Rerun `Scalars`) of a recording under the entity path `prefix`, in long
+    form: columns `entity` (e.g. "/joints/angle/knee"), `sim_time_s` and `value`, sorted by entity
+    and time. A one-line `ValueError`/`OSError` if the file is not a readable recording."""
+    check_rrd(path)
+    frames = []
+    for ch in RrdReader(Path(path)).stream():
+        if ch.is_static or not ch.entity_path.startswith(prefix):
+            continue
+        rb = ch.to_record_batch()
+        if "Scalars:scalars" not in rb.schema.names or TIMELINE_NAME not in rb.schema.names:
+            continue
+        t_ns = rb.column(TIMELINE_NAME).cast("int64").to_numpy()
+        values = [v[0] if v else float("nan") for v in rb.column("Scalars:scalars").to_pylist()]
+        frames.append(
+            pl.DataFrame(
+                {"entity": [ch.entity_path] * len(values), "sim_time_s": t_ns / 1e9, "value": values}
+            )
+        )
+    if not frames:
+        return pl.DataFrame(schema={"entity": pl.Utf8, "sim_time_s": pl.Float64, "value": pl.Float64})
+    return pl.concat(frames).sort("entity", "sim_time_s")
