@@ -183,7 +183,8 @@ def test_disk_full_while_writing_a_part_is_one_line_and_loses_nothing(clean, tmp
     monkeypatch.setattr(pl.DataFrame, "write_parquet", full)
     code, _, err = run_cli(["sweep", str(spec), "--out", str(out), "--threads", "1"], capsys, monkeypatch)
     errors = [line for line in err.splitlines() if line.startswith("error:")]  # (besides the bar)
-    assert code == 2 and "Traceback" not in err and len(errors) == 1 and errors[0] == err.splitlines()[-1]
+    # A failed run (the disk, not the input): exit 1 (issue 13's contract; bad input is 2).
+    assert code == 1 and "Traceback" not in err and len(errors) == 1 and errors[0] == err.splitlines()[-1]
     assert "cannot write" in err and "part-000002.parquet" in err and "No space left" in err
     assert not [f for f in (out / "parts").iterdir() if f.name.endswith(".tmp")]  # no temp file left
     assert sweep.info(out)["chunks_done"] == 2  # what was stored stays
