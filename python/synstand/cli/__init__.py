@@ -34,7 +34,10 @@ COMMANDS = {
     ),
     "extract": ("synstand.cli.data", "Extract a synergy model from TRIALS (C3D) and write it as OUT."),
     "sweep": ("synstand.cli.sweep", "Run the sweep SPEC (TOML) into --out DIR, resumably."),
-    "map": ("synstand.cli.sweep", "Strategy map of a 2-D slice of the sweep in DIR, with summary tables."),
+    "map": (
+        "synstand.cli.sweep",
+        "Strategy map of a 2-D slice of the sweep in DIR (PNG) and a short summary (--table: tables).",
+    ),
     "simulate": (
         "synstand.cli.record",
         "Run one simulation; print its outcome; optionally record it (.rrd) or save it (parquet).",
