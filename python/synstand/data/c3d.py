@@ -31,9 +31,10 @@ lab's own files load through the same reader. The reference subject's mapping is
 Conventions of a `Trial`: markers in the model's sagittal frame (x forward, y up; m), plate forces
 are the force **on the body** (x forward, y up; N), EMG in the file's analog units.
 
-Errors (`TrialError`, a ValueError, with the file name): missing labels (lists what the file has),
-rates different from the mapping's, marker gaps longer than `gaps.max_fill_s` or at the start/end
-of a trial, NaN in analog channels, truncated files (fewer frames than the header announces), an
+Errors (`TrialError`, a SynstandError and so a ValueError, with the file name; a missing file is
+a `TrialNotFoundError`, also an OSError): missing labels (lists what the file has), rates
+different from the mapping's, marker gaps longer than `gaps.max_fill_s` or at the start/end of a
+trial, NaN in analog channels, truncated files (fewer frames than the header announces), an
 analog rate that is not an integer multiple of the marker rate.
 
 Gap filling (documented, never silent): interior NaN runs in a marker's coordinates no longer than
@@ -53,7 +54,8 @@ import numpy as np
 from synstand._core import MUSCLE_NAMES
 from synstand._util import toml
 from synstand._util.files import read_text_bounded
-from synstand.errors import SynstandError, TrialError
+from synstand.errors import TrialError, TrialNotFoundError
+from synstand.extras import require
 
 MARKER_ROLES = ("ankle", "knee", "hip", "lumbar", "shoulder", "head")
 PLATE_ROLES = ("seat", "feet")
@@ -131,9 +133,7 @@ def load_mapping(path: str | Path | None = None) -> dict[str, Any]:
     else:
         p = Path(path)
         try:
-            d = tomllib.loads(read_text_bounded(p, "mapping file"))
-        except SynstandError as e:
-            raise TrialError(str(e)) from None
+            d = tomllib.loads(read_text_bounded(p, "mapping file", errors=(TrialError, TrialNotFoundError)))
         except tomllib.TOMLDecodeError as e:
             raise TrialError(f"mapping file {p}: not valid TOML ({e})") from None
         m = _merge(DEFAULT_MAPPING, d)
@@ -270,13 +270,15 @@ def _declared_size(path: Path) -> tuple[int, int] | None:
 
 def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None = None) -> Trial:
     """Read one C3D trial into a `Trial` using a label mapping (dict, path, or None = default)."""
-    import ezc3d
+    ezc3d = require("ezc3d", "c3d", "reading and writing C3D trials")
 
     p = Path(path)
     file = p.name
     m = mapping if isinstance(mapping, Mapping) else load_mapping(mapping)
     if not p.is_file():
-        raise TrialError(f"{p}: no such file")
+        if not p.exists():
+            raise TrialNotFoundError(f"{p}: no such file")
+        raise TrialError(f"{p}: not a regular file")
     declared = _declared_size(p)
     if declared is not None and p.stat().st_size < declared[1]:
         raise TrialError(
@@ -393,7 +395,7 @@ def write_trial(path: str | Path, trial: Trial, mapping: Mapping[str, Any] | Non
     """Write a `Trial` as C3D (markers in mm; the mapping's labels and axes; lateral axis = 0).
 
     `trial.meta` goes into a `SYNSTAND` parameter group (strings)."""
-    import ezc3d
+    ezc3d = require("ezc3d", "c3d", "reading and writing C3D trials")
 
     m = mapping if mapping is not None else DEFAULT_MAPPING
     rate_a_per = trial.analog_rate_hz / trial.marker_rate_hz

@@ -45,6 +45,7 @@ from synstand.data import c3d, extract, subject
 from synstand.data import emg as emg_mod
 from synstand.data import kinematics as kin
 from synstand.data.synergy_file import PROVENANCE_DISTRIBUTIONS, read_synergy_toml, write_synergy_toml
+from synstand.extras import require
 from synstand.model import Model
 from synstand.simulate import Result, Trajectory, simulate
 from synstand.study import boundaries, ensemble
@@ -216,6 +217,9 @@ def run(
     `with_ensemble` (default: not `quick`): Fig. 8 and its boundaries over issue 8's ensemble with
     the nominal set (`study/ensemble.py`, ≈ 1–2 min on 2 cores)."""
     t_start = time.perf_counter()
+    # Its optional dependencies first, before minutes of work (pyproject.toml's extras).
+    require("ezc3d", "c3d", "synstand reproduce (C3D trials)")
+    require("matplotlib", "plots", "synstand reproduce (figures)")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "runs").mkdir(exist_ok=True)

@@ -20,20 +20,28 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+import polars as pl
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import polars as pl  # noqa: E402
-from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
-from matplotlib.ticker import FuncFormatter  # noqa: E402
+from synstand._core import JOINT_NAMES, MUSCLE_NAMES
+from synstand.data.patterns import trapezoid
+from synstand.extras import require
+from synstand.sweep.maps import PAPER_AXIS, Slice
+from synstand.viz.style import PALETTE, axis_label, axis_scale, hex_colour
 
-from synstand._core import JOINT_NAMES, MUSCLE_NAMES  # noqa: E402
-from synstand.data.patterns import trapezoid  # noqa: E402
-from synstand.sweep.maps import PAPER_AXIS, Slice  # noqa: E402
-from synstand.viz.style import PALETTE, axis_label, axis_scale, hex_colour  # noqa: E402
+# matplotlib is the `plots` extra: without it this module imports, and drawing a figure fails with
+# one line naming the extra (`require`).
+try:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+    from matplotlib.ticker import FuncFormatter
+except ModuleNotFoundError as e:
+    if e.name != "matplotlib":
+        raise
 
 DPI = 110
 STRIP_SHIFTS = (-0.10, -0.05, 0.05)
@@ -302,6 +310,7 @@ def all_figures(
     out: Path, summary: Mapping[str, Any], ex: Any, sets: Mapping[str, Any], trials: Mapping[str, np.ndarray]
 ) -> dict[str, Path]:
     """Figures 4–8 of one reproduction into `out`: {figure key: path}."""
+    require("matplotlib", "plots", "drawing the figures")
     figs = {"fig4": fig4(out / "fig4_r2.png", summary), "fig5": fig5(out / "fig5_synergies.png", summary, ex)}
     for key, sr in sets.items():
         figs[f"fig6_{key}"] = fig6(out / f"fig6_torques_{key}.png", key, sr.nominal)
@@ -418,6 +427,7 @@ def strategy_map_figure(
     a success split by strategy: `PALETTE`, as in the Rerun map) and whether a success stays up;
     pooled cells (aggregated or binned): share stood_up, majority strategy, share staying up.
     Axes are named with their meaning and unit (`units`: {parameter path: unit})."""
+    require("matplotlib", "plots", "drawing the strategy map")
     units = units or {}
     facets: list[float | None] = [None]
     if sl.facet is not None:
@@ -499,6 +509,7 @@ def ensemble_bands(
     """Issue 8's ensemble figure: one row of coloured bands along δ3 per member (outcome class:
     label, and strategy if stood up; hatched where the body stays up to the horizon), the
     paper's five points marked. `rows` are `study.ensemble.MemberResult.row()` dicts."""
+    require("matplotlib", "plots", "drawing the ensemble figure")
     fig, ax = plt.subplots(figsize=(10, 0.42 * len(rows) + 1.6))
     for i, r in enumerate(rows):
         y = len(rows) - 1 - i
