@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 import synstand
+from synstand.study import fig8
 
 #: δ3 (s) → (label, strategy, stays_up): engine 0.3 with the stance hand-over,
 #: models/nominal_synergies.toml of the calibration rule (docs/results.md, "Issue 7").
@@ -28,3 +31,9 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
 def test_minus_100_ms_never_reaches_eta(model: synstand.Model) -> None:
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
     assert r.outcome.metrics["max_com_height_m"] < model.get("outcome.height_threshold_m")
+
+
+def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, repo_root: Path) -> None:
+    """docs/results.md's Fig. 8 table is the one `python -m tools.results_table` computes now."""
+    page = (repo_root / "docs" / "results.md").read_text()
+    assert fig8.table_markdown(model) in page, "regenerate it: python -m tools.results_table"
