@@ -10,7 +10,7 @@ import polars as pl
 import pytest
 
 from synstand import sweep
-from synstand.errors import SynstandError
+from synstand.errors import SweepDirError, SynstandError
 from synstand.sweep import adaptive
 from synstand.sweep.adaptive import UNKNOWN, Lattice
 
@@ -139,6 +139,16 @@ def test_adaptive_map_resumes_bitwise_and_matches_its_grid(tmp_path: Path) -> No
     assert r2.chunks_done_before == 2
     for p in sorted((a / "parts").glob("part-*.parquet")):
         assert bits(pl.read_parquet(p)) == bits(pl.read_parquet(b / "parts" / p.name)), p.name
+    # A damaged part (one byte changed) is named by the readers and run again at resume.
+    victim = b / "parts" / "part-000001.parquet"
+    raw = bytearray(victim.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    victim.write_bytes(bytes(raw))
+    with pytest.raises(SweepDirError, match="part-000001"):
+        sweep.load(b)
+    sweep.run(spec, b, threads=2)
+    assert (b / "parts" / "part-000001.parquet.refused").is_file()
+    assert bits(sweep.load(b)) == bits(sweep.load(a))
     # Every run point's row equals the grid sweep's row of the same point (levels aside).
     grid_spec = write_spec(tmp_path, SPEC.split("[design]")[0].replace("chunk_size = 8", ""), "grid.toml")
     g = tmp_path / "g"

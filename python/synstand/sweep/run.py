@@ -277,6 +277,8 @@ def _run_adaptive(
             pts = b.points[k : k + cs]
             c = state["chunk"]
             path = part_path(out, c)
+            if path.exists() and store.check_chunk(out, manifest, c) is not None:
+                store.set_aside(out, c)  # damaged or foreign: kept as *.refused, run again
             if path.exists():
                 df = pl.read_parquet(path)
                 if (
@@ -298,7 +300,7 @@ def _run_adaptive(
                 state["read"] += 1
             else:
                 df = _adaptive_frame(eng.run_indices(pts), paths, c, lat, steps[b.screened])
-                store.write_part(out, c, df)
+                store.write_chunk(out, c, manifest["sweep_id"], None, df, None)
                 state["ran"] += 1
                 for lab, m in df.group_by("label").len().iter_rows():
                     counts[lab] += m

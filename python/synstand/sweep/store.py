@@ -137,11 +137,22 @@ def _file_facts(path: Path, rows: int) -> dict[str, Any]:
 
 
 def write_chunk(
-    out: Path, chunk: int, sweep_id: str, points: tuple[int, int], df: pl.DataFrame, tf: pl.DataFrame | None
+    out: Path,
+    chunk: int,
+    sweep_id: str,
+    points: tuple[int, int] | None,
+    df: pl.DataFrame,
+    tf: pl.DataFrame | None,
 ) -> None:
     """A chunk's files, each atomically: its trajectories (if any), then its manifest entry
-    (with both files' hashes), then its part, whose presence marks the chunk done."""
-    entry: dict[str, Any] = {"sweep_id": sweep_id, "chunk": chunk, "points": list(points)}
+    (with both files' hashes), then its part, whose presence marks the chunk done. `points`: the
+    chunk's point range, or None for an adaptive map's chunk (its points are any indices the
+    schedule gives it; the part's hash pins them)."""
+    entry: dict[str, Any] = {
+        "sweep_id": sweep_id,
+        "chunk": chunk,
+        "points": None if points is None else list(points),
+    }
     entry["trajectories"] = None
 
     def traj(p: Path) -> None:
@@ -182,6 +193,7 @@ def check_chunk(out: Path, manifest: Mapping[str, Any], chunk: int) -> str | Non
     and the part's and trajectories' sizes and sha256 are those recorded. A sweep folder written
     before entries existed (its sweep.json has no "part_entries") has no hashes: its parts are
     checked by their content (readable, the chunk's point range exactly)."""
+    adaptive = manifest.get("design", {}).get("kind") == "adaptive"
     start, end = chunk_points(manifest, chunk)
     part = part_path(out, chunk)
     try:
@@ -194,9 +206,13 @@ def check_chunk(out: Path, manifest: Mapping[str, Any], chunk: int) -> str | Non
         return f"its manifest entry {entry_path(out, chunk).name} is unreadable"
     if not isinstance(entry, dict) or entry.get("sweep_id") != manifest["sweep_id"]:
         return "its manifest entry is of another sweep"
+    part_facts = entry.get("part")
+    if adaptive:  # the schedule, not a range, gives the chunk's points (replayed at resume)
+        if entry.get("chunk") != chunk or entry.get("points") is not None or not isinstance(part_facts, dict):
+            return f"its manifest entry is not chunk {chunk}'s of this adaptive map"
+        return _facts_differ(part, part_facts)
     if entry.get("chunk") != chunk or entry.get("points") != [start, end]:
         return f"its manifest entry is of points {entry.get('points')}, not chunk {chunk}'s [{start}, {end})"
-    part_facts = entry.get("part")
     if not isinstance(part_facts, dict) or part_facts.get("rows") != end - start:
         return "its manifest entry records the wrong row count"
     return _facts_differ(part, part_facts) or _facts_differ(traj_path(out, chunk), entry.get("trajectories"))
@@ -435,10 +451,11 @@ def _scan(
 def _verify(d: Path, manifest: Mapping[str, Any], files: list[Path]) -> None:
     """Refuse (naming it) the first stored file whose chunk `check_chunk` refuses."""
     n_chunks = manifest["n_chunks"]
+    adaptive = manifest.get("design", {}).get("kind") == "adaptive"  # its chunk count grows as it runs
     for f in files:
         m = re.fullmatch(r"(?:part|traj)-(\d{6,})\.parquet", f.name)
         chunk = int(m[1]) if m else -1
-        if not 0 <= chunk < n_chunks:
+        if chunk < 0 or (not adaptive and chunk >= n_chunks):
             raise SweepDirError(
                 f"{f}: not a part of this sweep (it has chunks 0..{n_chunks - 1}); move it out of {d}"
             )
