@@ -11,25 +11,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import time
 from pathlib import Path
+
+from bench_simulate import cpu_model  # the same folder: the scripts run from it
 
 import synstand
 from synstand.study import calibrate as rule
 
 START = Path(__file__).resolve().parents[1] / "models" / "extracted_synergies.toml"
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo; the platform's processor string elsewhere)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main() -> None:

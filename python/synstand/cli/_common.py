@@ -14,12 +14,30 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
+from synstand import _core
 from synstand.errors import SynstandError
 from synstand.model import Model
 
 #: What a sweep folder (one holding sweep.json) owns: its files, and everything in its folders.
 SWEEP_FILES = {"sweep.json", "plan.json", "spec.toml", "model.json", "versions.json", ".lock"}
 SWEEP_FOLDERS = {"parts", "trajectories", "entries"}
+
+#: `--model FILE` of the commands that take a model file (default: the bundled default model).
+MODEL_OPTION = click.option(
+    "--model",
+    "model_path",
+    type=click.Path(exists=True, dir_okay=False),
+    default=None,
+    help="model TOML (default: the bundled default model)",
+)
+#: `--threads N` of the commands that run the sweep engine.
+THREADS_OPTION = click.option(
+    "--threads",
+    type=click.IntRange(1, _core.MAX_THREADS),
+    default=2,
+    show_default=True,
+    help=f"threads of the sweep engine, at most {_core.MAX_THREADS}",
+)
 
 #: The `--force` option of every command that writes an --out.
 FORCE_OPTION = click.option(

@@ -7,8 +7,14 @@ from pathlib import Path
 import click
 from rich.console import Console
 
-from synstand import _core
-from synstand.cli._common import FORCE_OPTION, check_output, load_model, progress_bar
+from synstand.cli._common import (
+    FORCE_OPTION,
+    MODEL_OPTION,
+    THREADS_OPTION,
+    check_output,
+    load_model,
+    progress_bar,
+)
 from synstand.study import calibrate as rule
 
 
@@ -16,13 +22,7 @@ def register(group: click.Group) -> None:
     """Add `calibrate` to the `synstand` group."""
 
     @group.command("calibrate")
-    @click.option(
-        "--model",
-        "model_path",
-        type=click.Path(exists=True, dir_okay=False),
-        default=None,
-        help="model TOML (default: the bundled default model)",
-    )
+    @MODEL_OPTION
     @click.option(
         "--synergies",
         "synergies_path",
@@ -41,13 +41,7 @@ def register(group: click.Group) -> None:
         show_default=True,
         help="CMA-ES generations",
     )
-    @click.option(
-        "--threads",
-        type=click.IntRange(1, _core.MAX_THREADS),
-        default=2,
-        show_default=True,
-        help=f"threads of the sweep engine, at most {_core.MAX_THREADS}",
-    )
+    @THREADS_OPTION
     @click.option(
         "--checkpoint",
         type=click.Path(dir_okay=False, path_type=Path),

@@ -10,7 +10,15 @@ from rich.console import Console
 from rich.table import Table
 
 from synstand import _core
-from synstand.cli._common import load_model, progress_bar, stage_progress
+from synstand.cli._common import (
+    FORCE_OPTION,
+    MODEL_OPTION,
+    THREADS_OPTION,
+    check_output,
+    load_model,
+    progress_bar,
+    stage_progress,
+)
 from synstand.study import boundaries, ensemble
 from synstand.study import calibrate as rule
 from synstand.viz import figures
@@ -29,13 +37,7 @@ def register(group: click.Group) -> None:
     """Add `ensemble` to the `synstand` group."""
 
     @group.command("ensemble")
-    @click.option(
-        "--model",
-        "model_path",
-        type=click.Path(exists=True, dir_okay=False),
-        default=None,
-        help="model TOML (default: the bundled default model)",
-    )
+    @MODEL_OPTION
     @click.option(
         "--synergies",
         "synergies_path",
@@ -59,13 +61,8 @@ def register(group: click.Group) -> None:
         default=None,
         help="start set of the re-derivation (default: the reference subject's extracted set)",
     )
-    @click.option(
-        "--threads",
-        type=click.IntRange(1, _core.MAX_THREADS),
-        default=2,
-        show_default=True,
-        help=f"threads of the sweep engine, at most {_core.MAX_THREADS}",
-    )
+    @THREADS_OPTION
+    @FORCE_OPTION
     def ensemble_cmd(
         model_path: str | None,
         synergies_path: str | None,
@@ -73,9 +70,11 @@ def register(group: click.Group) -> None:
         rederive: bool,
         start_path: str | None,
         threads: int,
+        force: bool,
     ) -> None:
         """The paper's Fig. 8 pattern and the δ3 boundaries (bisection to 0.5 ms) of each ensemble
         member: ensemble.json, ensemble.md and ensemble_bands.png in OUT."""
+        check_output(out, [model_path, synergies_path, start_path], force=force)
         model = load_model(model_path)
         if synergies_path:
             model = model.with_synergies(synergies_path)
