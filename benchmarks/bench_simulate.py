@@ -9,12 +9,17 @@ never asserted: this is not a test):
   whole closed loop: 12 muscles, synergies, delayed PID, impedance, chair, outcome), with and
   without recording the trajectory; and the same call on the passive chain alone (muscles,
   control, impedance, resistance and chair off) for a like-for-like skeleton comparison.
-- MuJoCo (PyPI `mujoco`): the same 4-segment skeleton (lengths, masses, CoM positions and
-  inertias of `synstand.Model.default().segments`), hinge joints, feet fixed at the ankle,
-  gravity, no muscles, no contact, integrator RK4, timestep 1 ms, stepped by
-  `mujoco.mj_step(m, d, nstep=3000)` (the loop in C), no recording.
-The MJCF is built here from the model (no files fetched). As a check that it is the same
-skeleton, both are released from the seated posture and their joint angles compared.
+- MuJoCo (PyPI `mujoco`), the MJCF files of benchmarks/mjcf/ (written from the default model by
+  `python -m benchmarks.mjcf`, which documents them; tests/tools/test_benchmark_mjcf.py keeps them
+  up to date): `skeleton.xml`, the same 4-segment skeleton (hinges, feet fixed at the ankle,
+  gravity, no contact); `muscles.xml`, + the 12 muscles as `<muscle>` actuators on fixed tendons
+  (the model's non-zero moment arms and F_max), controls held at 0.2; `muscles_contact.xml`,
+  + joint damping, limited ranges and the chair as a contact. Integrator RK4, timestep 1 ms,
+  from the seated posture, stepped by `mujoco.mj_step(m, d, nstep=3000)` (the loop in C), no
+  recording.
+As a check that it is the same skeleton, synstand's passive chain and `skeleton.xml` are
+released from the seated posture and their joint angles compared. Every ratio printed comes
+from this one interleaved run, with the CPU model and the load beside it.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import platform
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -34,41 +40,19 @@ import synstand
 DURATION_S = 3.0
 DT_S = 1e-3
 JOINTS = ("ankle", "knee", "hip", "trunk")
+MJCF_DIR = Path(__file__).resolve().parent / "mjcf"
+# Case name → MJCF file of benchmarks/mjcf/.
+MUJOCO_CASES = {
+    "MuJoCo mj_step(nstep=3000), bare skeleton": "skeleton.xml",
+    "MuJoCo, skeleton + 12 <muscle> on fixed tendons": "muscles.xml",
+    "MuJoCo, + joint damping, limited ranges, chair contact": "muscles_contact.xml",
+}
+MUJOCO_CTRL = 0.2  # the muscles' control (activation input) in the MuJoCo cases
 
 
 def passive(model: synstand.Model) -> synstand.Model:
     """No muscle force, control, impedance, resistance or chair: the rigid chain only."""
     return model.passive_chain()
-
-
-def mjcf(model: synstand.Model) -> str:
-    """The skeleton as MJCF: x forward, z up (synstand's y), hinges about y.
-
-    A positive rotation about +y tilts a z-up segment toward +x, i.e. forward, as synstand's
-    absolute angles φ. Relative angles (docs/model.md): φ_thigh = θ1 − θ2, so the knee hinge turns
-    about −y; ankle, hip and trunk about +y.
-    """
-    axes = {"ankle": "0 1 0", "knee": "0 -1 0", "hip": "0 1 0", "trunk": "0 1 0"}
-    segs = model.segments
-    x0 = model.get("body.ankle_x_m")
-    body = ""
-    close = ""
-    pos = f"{x0} 0 {model.ankle_height_m}"
-    for joint, s in zip(JOINTS, segs):
-        i = s.inertia_kgm2
-        body += (
-            f'<body name="{s.name}" pos="{pos}">'
-            f'<joint name="{joint}" type="hinge" axis="{axes[joint]}" pos="0 0 0"/>'
-            f'<inertial pos="0 0 {s.com_from_distal_m}" mass="{s.mass_kg}" diaginertia="{i} {i} {i}"/>'
-        )
-        close += "</body>"
-        pos = f"0 0 {s.length_m}"
-    return f"""<mujoco model="synstand_skeleton">
-  <option timestep="{DT_S}" integrator="RK4" gravity="0 0 {-model.gravity_mps2}">
-    <flag contact="disable"/>
-  </option>
-  <worldbody>{body}{close}</worldbody>
-</mujoco>"""
 
 
 def interleaved_ms(cases, repeats: int, warmup: int = 3) -> list[dict]:
@@ -143,17 +127,26 @@ def main() -> int:
     model = synstand.Model.default()
     p_model = passive(model)
     own = synstand.Model.variant("own_posture")
-    m = mujoco.MjModel.from_xml_string(mjcf(model))
-    d = mujoco.MjData(m)
     q0 = np.array([model.get(f"initial.q_rad.{j}") for j in JOINTS])
     n_steps = int(round(DURATION_S / DT_S))
 
-    max_dq = check_same_skeleton(model, mujoco, m, d)
+    def mujoco_case(file: str):
+        m = mujoco.MjModel.from_xml_path(str(MJCF_DIR / file))
+        d = mujoco.MjData(m)
+        if m.opt.timestep != DT_S:
+            raise SystemExit(f"{file}: timestep {m.opt.timestep} s, expected {DT_S} s")
 
-    def run_mujoco():
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = q0
-        mujoco.mj_step(m, d, nstep=n_steps)
+        def run():
+            mujoco.mj_resetData(m, d)
+            d.qpos[:] = q0
+            d.ctrl[:] = MUJOCO_CTRL
+            mujoco.mj_step(m, d, nstep=n_steps)
+
+        return m, d, run
+
+    peers = {name: mujoco_case(file) for name, file in MUJOCO_CASES.items()}
+    m, d, _ = peers["MuJoCo mj_step(nstep=3000), bare skeleton"]
+    max_dq = check_same_skeleton(model, mujoco, m, d)
 
     outcome = synstand.simulate(model, duration_s=DURATION_S, record=False).outcome
     cases = [
@@ -173,12 +166,12 @@ def main() -> int:
             "synstand simulate, passive skeleton, record=False",
             lambda: synstand.simulate(p_model, duration_s=DURATION_S, record=False),
         ),
-        ("MuJoCo mj_step(nstep=3000), skeleton, RK4 1 ms", run_mujoco),
-    ]
+    ] + [(name, run) for name, (_, _, run) in peers.items()]
     results = interleaved_ms(cases, args.repeats)
 
-    mj_ms = results[-1]["median_ms"]
-    mj_cpu = results[-1]["cpu_median_ms"]
+    n_peers = len(peers)
+    bare = results[-n_peers]
+    mj_ms, mj_cpu = bare["median_ms"], bare["cpu_median_ms"]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"3 s simulation at 1 ms (3000 RK4 steps), {args.repeats} runs each, median wall and CPU time")
     print(
@@ -196,7 +189,7 @@ def main() -> int:
     w = max(len(r["case"]) for r in results)
     print(
         f"{'case':<{w}}  {'wall ms':>8}  {'wall IQR ms':>15}  {'min ms':>7}  {'CPU ms':>7}  "
-        f"{'x real time':>11}  {'vs MuJoCo':>9}"
+        f"{'x real time':>11}  {'bare MuJoCo ÷ this':>18}"
     )
     for r in results:
         rt = DURATION_S * 1e3 / r["median_ms"]
@@ -206,14 +199,17 @@ def main() -> int:
         r["cpu_speed_ratio_vs_mujoco"] = mj_cpu / r["cpu_median_ms"]
         print(
             f"{r['case']:<{w}}  {r['median_ms']:>8.3f}  {r['q1_ms']:>7.3f}–{r['q3_ms']:<7.3f}  "
-            f"{r['min_ms']:>7.3f}  {r['cpu_median_ms']:>7.3f}  {rt:>11.0f}  {ratio:>8.2f}x"
+            f"{r['min_ms']:>7.3f}  {r['cpu_median_ms']:>7.3f}  {rt:>11.0f}  {ratio:>17.2f}x"
         )
     full, full_cpu = results[1]["median_ms"], results[1]["cpu_median_ms"]
     print()
-    print(
-        f"speed ratio, MuJoCo skeleton-only / synstand full model (no recording): {mj_ms / full:.2f}x wall, "
-        f"{mj_cpu / full_cpu:.2f}x CPU (goal ≥ 10x)"
-    )
+    print("each MuJoCo peer ÷ synstand's default model (record=False), same run:")
+    goals = {0: " (goal ≥ 10x)", 1: " (goal ≥ 20x)"}
+    peer_ratios = {}
+    for j, r in enumerate(results[-n_peers:]):
+        wall, cpu = r["median_ms"] / full, r["cpu_median_ms"] / full_cpu
+        peer_ratios[r["case"]] = {"wall": wall, "cpu": cpu}
+        print(f"  {r['case']:<{w}}  {wall:6.2f}x wall, {cpu:6.2f}x CPU{goals.get(j, '')}")
     print(f"synstand full 3 s run: {full:.2f} ms wall, {full_cpu:.2f} ms CPU (goal ≤ 3 ms)")
     if args.json:
         with open(args.json, "w") as f:
@@ -228,8 +224,10 @@ def main() -> int:
                     "same_skeleton_max_dq_rad": max_dq,
                     "results": results,
                     "load_average_1min": load,
+                    "cpu_model": cpu_model(),
                     "ratio_mujoco_over_synstand_full": mj_ms / full,
                     "cpu_ratio_mujoco_over_synstand_full": mj_cpu / full_cpu,
+                    "peer_ratios_over_synstand_full": peer_ratios,
                 },
                 f,
                 indent=2,
