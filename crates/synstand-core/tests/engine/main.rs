@@ -13,6 +13,7 @@ mod common;
 mod chair;
 mod elements;
 mod energy;
+mod fingerprint;
 mod hostile;
 mod integrator;
 mod intrinsic;
