@@ -58,78 +58,30 @@ pub struct MuscleSet {
     pub l_ref_m: Vec12,
     pub q_ref_rad: Vec4,
     pub law: MuscleLaw,
-    /// The muscle–joint coupling, only its non-zero moment arms (17 of 48 in the default).
-    sparse: Sparse,
+    /// r_ik / l_ref,i by joint k (so l̃_i = 1 − Σ_k len_coef[k][i] (θ_k − θ_ref,k)).
+    len_coef: [[f64; N_MUSCLES]; 4],
+    /// −r_ik / (velocity_scale · l_ref,i) by joint k (so ṽ_i = Σ_k vel_coef[k][i] θ̇_k).
+    vel_coef: [[f64; N_MUSCLES]; 4],
 }
 
-/// The non-zero moment arms r_ik, listed by muscle (for l̃_i, ṽ_i) and by joint (for τ = R F).
-///
-/// Bitwise the dense sums: each list keeps the dense order of its terms (joints ascending for
-/// a muscle, muscles ascending for a joint, as nalgebra's column-by-column R F), and a dropped
-/// term is 0·y, which adds exactly nothing when y is finite (x + ±0 = x for x ≠ 0). The sums
-/// start at −0, the exact additive identity (−0 + x = x for every x, zeros included).
-#[derive(Debug, Clone, Default)]
-struct Sparse {
-    /// Per muscle: how many non-zero arms, their joints, r_ik / l_ref,i (so l̃_i = 1 − Σ_k
-    /// len_coef (θ_k − θ_ref,k)) and −r_ik / (velocity_scale · l_v,i) (so ṽ_i = Σ_k vel_coef θ̇_k).
-    n_of_muscle: [usize; N_MUSCLES],
-    joint_of: [[usize; 4]; N_MUSCLES],
-    len_coef: [[f64; 4]; N_MUSCLES],
-    vel_coef: [[f64; 4]; N_MUSCLES],
-    /// Per joint: how many muscles span it, which, and their moment arms.
-    n_of_joint: [usize; 4],
-    muscle_of: [[usize; N_MUSCLES]; 4],
-    arm_m: [[f64; N_MUSCLES]; 4],
-}
-
-impl Sparse {
-    fn new(r: &Mat4x12, len_coef: &[[f64; N_MUSCLES]; 4], vel_coef: &[[f64; N_MUSCLES]; 4]) -> Sparse {
-        let mut s = Sparse::default();
-        for i in 0..N_MUSCLES {
-            for k in 0..4 {
-                if r[(k, i)] != 0.0 {
-                    let n = s.n_of_muscle[i];
-                    (s.joint_of[i][n], s.len_coef[i][n], s.vel_coef[i][n]) = (k, len_coef[k][i], vel_coef[k][i]);
-                    s.n_of_muscle[i] += 1;
-                    let n = s.n_of_joint[k];
-                    (s.muscle_of[k][n], s.arm_m[k][n]) = (i, r[(k, i)]);
-                    s.n_of_joint[k] += 1;
-                }
-            }
-        }
-        s
-    }
-}
-
-/// l̃_i and ṽ_i of muscle i from θ − θ_ref and θ̇ (the one definition: kernel and
-/// `length_velocity`): l̃_i = 1 − Σ_k (r_ik / l_ref,i)(θ_k − θ_ref,k), ṽ_i = Σ_k vel_coef θ̇_k
-/// over the muscle's non-zero arms.
+/// l̃_i and ṽ_i of muscle i from θ − θ_ref and θ̇ (the one definition: kernel and `length_velocity`).
 #[inline(always)]
 fn length_velocity_of(ms: &MuscleSet, i: usize, dq: &[f64; 4], qd: &[f64; 4]) -> (f64, f64) {
-    let s = &ms.sparse;
-    let (mut l, mut v) = (-0.0, -0.0);
-    for n in 0..s.n_of_muscle[i] {
-        let k = s.joint_of[i][n];
-        l += s.len_coef[i][n] * dq[k];
-        v += s.vel_coef[i][n] * qd[k];
-    }
-    (1.0 - l, v)
+    let (lc, vc) = (&ms.len_coef, &ms.vel_coef);
+    let l = 1.0 - (lc[0][i] * dq[0] + lc[1][i] * dq[1] + lc[2][i] * dq[2] + lc[3][i] * dq[3]);
+    let v = vc[0][i] * qd[0] + vc[1][i] * qd[1] + vc[2][i] * qd[2] + vc[3][i] * qd[3];
+    (l, v)
 }
 
 /// The muscle law over all muscles as plain arrays: a_i = F_max f_l f_v, p_i = F_max F_PE.
-/// The lengths and velocities first (a short scalar pass over the non-zero arms), then the
-/// law, branch-free per muscle, so that loop vectorises (with AVX2 inside the dispatched
+/// Branch-free per muscle, so this loop vectorises (with AVX2 inside the dispatched
 /// derivative of `forward`, which inlines it).
 #[inline(always)]
 fn affine_kernel(ms: &MuscleSet, dq: &[f64; 4], qd: &[f64; 4]) -> ([f64; N_MUSCLES], [f64; N_MUSCLES]) {
     let (mut a, mut p) = ([0.0; N_MUSCLES], [0.0; N_MUSCLES]);
-    let (mut ls, mut vs) = ([0.0; N_MUSCLES], [0.0; N_MUSCLES]);
-    for i in 0..N_MUSCLES {
-        (ls[i], vs[i]) = length_velocity_of(ms, i, dq, qd);
-    }
     let (w, law) = (ms.law.length_width, ms.law.passive_law);
     for i in 0..N_MUSCLES {
-        let (l, v) = (ls[i], vs[i]);
+        let (l, v) = length_velocity_of(ms, i, dq, qd);
         let f_max = ms.f_max_n[i];
         a[i] = f_max * force_length(l, w) * force_velocity(v);
         p[i] = f_max * passive_elastic(l, law);
@@ -161,12 +113,13 @@ impl MuscleSet {
             }
         }
         MuscleSet {
-            sparse: Sparse::new(&r, &len_coef, &vel_coef),
             r,
             f_max_n: f_max,
             l_ref_m: l_ref,
             q_ref_rad: Vec4::from(m.muscle_law.reference_posture_rad.arr()),
             law: m.muscle_law,
+            len_coef,
+            vel_coef,
         }
     }
 
@@ -201,18 +154,10 @@ impl MuscleSet {
         a.component_mul(act) + p
     }
 
-    /// Joint torques τ = R F, eq. (3), over the non-zero moment arms (bitwise `self.r * forces`
-    /// for finite forces: see `Sparse`).
+    /// Joint torques τ = R F, eq. (3).
     #[inline(always)]
     pub fn torques(&self, forces: &Vec12) -> Vec4 {
-        let s = &self.sparse;
-        Vec4::from_fn(|k, _| {
-            let mut tau = -0.0;
-            for n in 0..s.n_of_joint[k] {
-                tau += s.arm_m[k][n] * forces[s.muscle_of[k][n]];
-            }
-            tau
-        })
+        self.r * forces
     }
 
     /// τ_mus = B m + τ_PE with B = R diag(a): the linear map the activation optimisation
