@@ -51,7 +51,8 @@ MAX_TRAJECTORY_VALUES: int
 MAX_EXTENDS_DEPTH: int
 MAX_POINTS_PER_CALL: int
 
-class SynstandError(ValueError): ...
+# The base of the hierarchy of synstand.errors, re-exported under its old name.
+from synstand.errors import SynstandError as SynstandError
 
 @final
 class Model:
@@ -92,7 +93,7 @@ class Model:
     def energy(self, q: _F64, qd: _F64) -> tuple[float, float]: ...
 
 def embedded_file(name: str) -> str:
-    """The text of a file embedded in the core (model files, provisional_synergies.toml, paper_fig8.toml)."""
+    """The text of a file embedded in the core (model files and provisional_synergies.toml)."""
     ...
 
 def simulate(

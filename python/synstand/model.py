@@ -9,12 +9,16 @@ from typing import Any, Mapping
 import numpy as np
 
 from synstand import _core
+from synstand._util.files import read_text_bounded
+from synstand.errors import ModelFileError, ModelFileNotFoundError
 
 #: The largest synergy file read (as the core's model and data files: 64 MiB).
 _MAX_FILE_BYTES = 64 << 20
 
-#: Repository folder of the default model file and its data files.
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: The model files in a source checkout (crates/synstand-core/assets, which the repository's
+#: models/ links to). An installed wheel has no such folder: the core embeds these files
+#: (`Model.default`, `Model.variant`, `_core.embedded_file`).
+MODELS_DIR = Path(__file__).resolve().parents[2] / "crates" / "synstand-core" / "assets"
 
 
 @dataclass(frozen=True)
@@ -105,18 +109,7 @@ class Model:
     def with_synergies(self, path: str | Path) -> Model:
         """A copy driven by the synergy file at `path` (TOML, see `synstand.synergy`)."""
         p = Path(path)
-        try:
-            if not p.is_file():
-                raise _core.SynstandError(f"cannot read synergy file {p}: not a regular file")
-            if p.stat().st_size > _MAX_FILE_BYTES:
-                raise _core.SynstandError(
-                    f"cannot read synergy file {p}: larger than the limit of {_MAX_FILE_BYTES >> 20} MiB"
-                )
-            text = p.read_text()
-        except OSError as e:
-            raise _core.SynstandError(f"cannot read synergy file {p}: {e.strerror}") from None
-        except UnicodeDecodeError:
-            raise _core.SynstandError(f"cannot read synergy file {p}: not UTF-8 text") from None
+        text = read_text_bounded(p, "synergy file", _MAX_FILE_BYTES, (ModelFileError, ModelFileNotFoundError))
         return Model(self._m.with_synergy_toml(text, str(p)))
 
     # Parameters --------------------------------------------------------------------------

@@ -18,7 +18,8 @@ import polars as pl
 
 from synstand import _core
 from synstand._util.atomic import write_json
-from synstand.errors import SynstandError
+from synstand.errors import SweepDirError, SynstandError
+from synstand.extras import require
 from synstand.sweep import adaptive, store
 from synstand.sweep.plan import engine_from_plan, is_adaptive, screen_engine_from_plan
 from synstand.sweep.plan import sweep_id as plan_id
@@ -104,7 +105,7 @@ def _dask_chunk(out_dir: str, sweep_id: str, chunk: int, chunk_size: int) -> dic
         out = Path(out_dir)
         plan = json.loads((out / "plan.json").read_text())
         if plan_id(plan) != sweep_id:
-            raise SynstandError(f"{out_dir}: plan.json does not match sweep {sweep_id[:12]}…")
+            raise SweepDirError(f"{out_dir}: plan.json does not match sweep {sweep_id[:12]}…")
         _WORKER_ENGINES[key] = (engine_from_plan(plan, 1), plan)
     engine, plan = _WORKER_ENGINES[key]
     df = _run_chunk(engine, plan, sweep_id, Path(out_dir), chunk, chunk_size)
@@ -175,7 +176,7 @@ def run(
             f"chunk_size = {chunk_size!r} is out of range: allowed an int in 1..={_core.MAX_POINTS_PER_CALL}"
         )
     if out.exists() and not (out / "sweep.json").exists() and is_foreign(out):
-        raise SynstandError(
+        raise SweepDirError(
             f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an "
             "empty or new directory"
         )
@@ -361,7 +362,7 @@ def _check_reproduces(engine: _core.SweepEngine, out: Path, chunk: int, chunk_si
         "chunk"
     )
     if stored.height != 1 or not _bitwise_equal(stored, again):
-        raise SynstandError(
+        raise SweepDirError(
             f"{out}: point {p} re-simulated now differs from its stored row: the engine's "
             "results changed since this "
             "sweep was started. Resuming would mix two engines; start a new sweep directory"
@@ -391,7 +392,9 @@ def _run_dask(
 ) -> tuple[str, int, int]:
     """Submit the chunks `todo` as Dask tasks, at most `_DASK_WINDOW` at a time (a large sweep's
     chunks are never all submitted at once); (backend, chunks run, points run)."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    distributed = require("dask.distributed", "dask", "--dask (distributed sweeps)")
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
+    as_completed = distributed.as_completed
 
     cluster = None
     if address.startswith("local:"):

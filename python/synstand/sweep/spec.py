@@ -1,6 +1,7 @@
 """Sweeps: a TOML spec → points → the Rust engine (rayon, or Dask tasks) → a parquet dataset.
 
-Spec (TOML, see ``sweeps/``)::
+Spec (TOML; the bundled specs are package data, ``synstand/sweeps/*.toml``, linked from the
+repository's ``sweeps/``; docs/sweeps.md is the reference)::
 
     [sweep]
     name = "onset_amplitude_s3"      # required
@@ -39,6 +40,7 @@ import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +48,7 @@ import numpy as np
 
 from synstand import _core
 from synstand._util.files import read_text_bounded
-from synstand.errors import SynstandError
+from synstand.errors import SweepSpecError, SweepSpecNotFoundError, SynstandError
 from synstand.model import Model
 
 #: Boolean model switches: swept as 0/1 (TOML true/false accepted). The core's one list.
@@ -81,8 +83,15 @@ MAX_LARGE_SWEEP_POINTS = 1 << 53
 MAX_SPEC_BYTES = 4 << 20
 
 
-def _err(where: str, msg: str) -> SynstandError:
-    return SynstandError(f"{where}: {msg}")
+#: The keys of an axis given as a table: a linspace or a random-design range.
+_RANGE_KEYS = {"start", "stop", "num"}
+_RANDOM_KEYS = {"min", "max"}
+#: Keys that mark a table of [axes] as an (attempted) axis, not a level of dotted keys.
+_AXIS_FORM_HINTS = _RANGE_KEYS | _RANDOM_KEYS | {"step", "values", "n", "end"}
+
+
+def _err(where: str, msg: str) -> SweepSpecError:
+    return SweepSpecError(f"{where}: {msg}")
 
 
 def _is_num(v: Any) -> bool:
@@ -153,7 +162,7 @@ def _flatten_axes(table: Mapping[str, Any], prefix: str = "") -> Iterable[tuple[
     """Dotted paths of [axes]: quoted keys and unquoted (nested) dotted keys alike."""
     for k, v in table.items():
         path = f"{prefix}{k}"
-        if isinstance(v, dict) and v and not (set(v) <= {"start", "stop", "num"} or set(v) <= {"min", "max"}):
+        if isinstance(v, dict) and v and not set(v) & _AXIS_FORM_HINTS:
             yield from _flatten_axes(v, path + ".")
         else:
             yield path, v
@@ -229,7 +238,7 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         hint = " (a key given twice — duplicate axis?)" if "overwrite" in str(e).lower() else ""
-        raise SynstandError(f"{src}: invalid TOML: {e}{hint}") from None
+        raise SweepSpecError(f"{src}: invalid TOML: {e}{hint}") from None
     for k in doc:
         if k not in _TOP_KEYS:
             raise _err(f"{src}: [{k}]", f"unknown table: allowed {sorted(_TOP_KEYS)}")
@@ -244,10 +253,13 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
         raise _err(f"{src}: sweep.name", "missing or not a non-empty string")
     duration = sw.get("duration_s")
     if duration is not None:
-        if not _is_num(duration) or not (0 < float(duration) <= 120 and math.isfinite(duration)):
+        if not _is_num(duration):
             raise _err(
-                f"{src}: sweep.duration_s", f"{duration!r} is out of range: allowed a number in (0, 120]"
+                f"{src}: sweep.duration_s",
+                f"{duration!r} ({type(duration).__name__}): expected a number of seconds in (0, 120]",
             )
+        if not (0 < float(duration) <= 120 and math.isfinite(duration)):
+            raise _err(f"{src}: sweep.duration_s", f"{duration!r} is out of range: allowed (0, 120] s")
         duration = float(duration)
     model_path = None
     if "model" in sw:
@@ -339,8 +351,8 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
             if len(set(vals)) != len(vals):
                 raise _err(where, f"repeated values in {vals[:20]}{' …' if len(vals) > 20 else ''}")
             blocks.append(([p], np.array(vals, dtype=np.float64).reshape(-1, 1)))
-        elif isinstance(v, dict) and set(v) <= {"start", "stop", "num"}:
-            missing = {"start", "stop", "num"} - set(v)
+        elif isinstance(v, dict) and set(v) <= _RANGE_KEYS:
+            missing = _RANGE_KEYS - set(v)
             if missing:
                 raise _err(where, f"missing {sorted(missing)}: a range needs start, stop and num")
             num = _int(f"{where}.num", v["num"])
@@ -357,8 +369,8 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
                     _check_value(base, f"{where}[{i}]", p, float(x))
             # (else the grid lies between its checked ends; the engine range-checks every value)
             blocks.append(([p], grid.reshape(-1, 1)))
-        elif isinstance(v, dict) and set(v) <= {"min", "max"}:
-            if set(v) != {"min", "max"}:
+        elif isinstance(v, dict) and set(v) <= _RANDOM_KEYS:
+            if set(v) != _RANDOM_KEYS:
                 raise _err(where, "a random-design axis needs both min and max")
             lo = _check_value(base, f"{where}.min", p, v["min"])
             hi = _check_value(base, f"{where}.max", p, v["max"])
@@ -368,9 +380,12 @@ def parse_spec(text: str, path: Path | None = None) -> Spec:
                 raise _err(where, "a switch (0/1) cannot be a continuous random axis: give [0, 1]")
             random_axes.append((p, lo, hi))
         else:
+            unknown = sorted(set(v) - _RANGE_KEYS - _RANDOM_KEYS) if isinstance(v, dict) else []
             raise _err(
                 where,
-                f"{v!r}: expected a list of values, {{start, stop, num}} or {{min, max}} (with [design])",
+                (f"unknown key(s) {unknown} in {v!r}: " if unknown else f"{v!r}: ")
+                + "expected a list of values, {start, stop, num} (linspace) or {min, max} (random "
+                "design, with [design])",
             )
 
     design = doc.get("design")
@@ -523,8 +538,38 @@ def _design(kind: str, n: int, seed: int, axes: list[tuple[str, float, float]]) 
     return np.ascontiguousarray(qmc.scale(u, lo, hi), dtype=np.float64)
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read and validate the spec file at `path`."""
+def bundled_dir() -> Path:
+    """The folder of the sweep specs shipped with the package (`synstand/sweeps`)."""
+    d = resources.files("synstand") / "sweeps"
+    # pip installs a wheel unpacked, so the package data is a folder on disk; the spec's
+    # `sweep.model` is resolved relative to the spec's folder, which needs a real path.
+    if not isinstance(d, Path):
+        raise SweepSpecError(f"the bundled sweep specs are not a folder on disk ({d}): install unzipped")
+    return d
+
+
+def bundled_specs() -> list[str]:
+    """The names of the bundled sweep specs (`elderly`, `paper_fig8`, ...), sorted."""
+    return sorted(p.stem for p in bundled_dir().glob("*.toml"))
+
+
+def resolve_spec(path: str | Path) -> Path:
+    """`path` if it exists; else, if it names a bundled spec (`sweeps/NAME.toml`, `NAME.toml` or
+    `NAME`), the bundled file, so that the paths of the repository's `sweeps/` work from any
+    folder; else `path` unchanged (reading it then fails naming the bundled specs)."""
     p = Path(path)
-    text = read_text_bounded(p, "sweep spec", MAX_SPEC_BYTES)
+    if p.exists() or p.parent not in (Path("."), Path("sweeps")):
+        return p
+    name = p.name if p.suffix == ".toml" else f"{p.name}.toml"
+    bundled = bundled_dir() / name
+    return bundled if bundled.is_file() else p
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate the spec file at `path` (or the bundled spec it names, `resolve_spec`)."""
+    p = resolve_spec(path)
+    try:
+        text = read_text_bounded(p, "sweep spec", MAX_SPEC_BYTES, (SweepSpecError, SweepSpecNotFoundError))
+    except SweepSpecNotFoundError as e:
+        raise SweepSpecNotFoundError(f"{e} (bundled specs: {', '.join(bundled_specs())})") from None
     return parse_spec(text, p.resolve())

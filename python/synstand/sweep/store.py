@@ -21,7 +21,7 @@ run re-runs, and `load` refuses (naming the file), a part that does not match it
 
 from __future__ import annotations
 
-import fcntl
+import fcntl  # POSIX only (Linux, macOS): the writer lock of a sweep folder (pyproject classifiers)
 import itertools
 import json
 import os
@@ -39,7 +39,7 @@ from synstand import _core
 from synstand._util.atomic import atomic_write, write_json, write_text
 from synstand._util.files import sha256_file
 from synstand._util.provenance import versions
-from synstand.errors import SynstandError
+from synstand.errors import SweepDirError, SynstandError
 from synstand.model import Model
 from synstand.sweep import adaptive
 from synstand.sweep.plan import (
@@ -246,7 +246,7 @@ class DirectoryLock:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(self.fd)
-            raise SynstandError(
+            raise SweepDirError(
                 f"{self.path.parent}: another synstand sweep is writing into this directory"
             ) from None
         return self
@@ -298,11 +298,11 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
             manifest = json.loads(manifest_path.read_text())
             old_plan = json.loads((out / "plan.json").read_text())
         except (OSError, ValueError) as e:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{out}: unreadable sweep.json/plan.json ({e}); not a synstand sweep directory?"
             ) from None
         if manifest.get("sweep_id") != sid:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{out} holds a different sweep ('{manifest.get('name')}', "
                 f"{manifest.get('n_points')} points): "
                 f"{differences(old_plan, plan)} differ. Use another --out directory, or delete "
@@ -310,12 +310,12 @@ def prepare(spec: Spec, out: str | Path, chunk_size: int | None = None) -> tuple
             )
         stored = manifest["chunk_size"]
         if chunk_size is not None and chunk_size != stored:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{out} was written with chunk size {stored}: resume with --chunk-size {stored} (or omit it)"
             )
         return old_plan, manifest, model
     if is_foreign(out):
-        raise SynstandError(
+        raise SweepDirError(
             f"{out} exists and is not a synstand sweep directory (no sweep.json): choose an "
             "empty or new directory"
         )
@@ -381,9 +381,9 @@ def read_manifest(d: Path) -> dict:
     try:
         return json.loads((d / "sweep.json").read_text())
     except FileNotFoundError:
-        raise SynstandError(f"{d}: not a synstand sweep directory (no sweep.json)") from None
+        raise SweepDirError(f"{d}: not a synstand sweep directory (no sweep.json)") from None
     except ValueError as e:
-        raise SynstandError(f"{d}/sweep.json: unreadable ({e})") from None
+        raise SweepDirError(f"{d}/sweep.json: unreadable ({e})") from None
 
 
 def missing_chunks(n_chunks: int, done: set[int]) -> Iterator[int]:
@@ -421,7 +421,7 @@ def _scan(
     manifest = read_manifest(d)
     files = sorted((d / folder).glob(pattern))
     if not files:
-        raise SynstandError(f"{d}: {missing}")
+        raise SweepDirError(f"{d}: {missing}")
     _verify(d, manifest, files)
     lf = pl.scan_parquet(files).sort(*sort)
     if lazy:
@@ -429,7 +429,7 @@ def _scan(
     try:
         return lf.collect()
     except Exception as e:  # a file changed after it was verified, or polars cannot read it
-        raise SynstandError(f"{d}: cannot read its {folder} ({str(e).splitlines()[0]})") from None
+        raise SweepDirError(f"{d}: cannot read its {folder} ({str(e).splitlines()[0]})") from None
 
 
 def _verify(d: Path, manifest: Mapping[str, Any], files: list[Path]) -> None:
@@ -439,14 +439,14 @@ def _verify(d: Path, manifest: Mapping[str, Any], files: list[Path]) -> None:
         m = re.fullmatch(r"(?:part|traj)-(\d{6,})\.parquet", f.name)
         chunk = int(m[1]) if m else -1
         if not 0 <= chunk < n_chunks:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{f}: not a part of this sweep (it has chunks 0..{n_chunks - 1}); move it out of {d}"
             )
         if f.parent.name == "trajectories" and not part_path(d, chunk).exists():
             continue  # the chunk is unfinished: its part is not written yet
         problem = check_chunk(d, manifest, chunk)
         if problem is not None:
-            raise SynstandError(
+            raise SweepDirError(
                 f"{part_path(d, chunk)}: damaged or foreign sweep part: {problem}; re-run `synstand sweep "
                 f"SPEC --out {d}` to recompute it (the refused files are kept as *.refused)"
             )
