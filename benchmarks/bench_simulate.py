@@ -144,6 +144,11 @@ def main() -> int:
 
         return m, d, run
 
+    # The files are written from the default model: say so if this model no longer gives them.
+    sys.path.insert(0, str(MJCF_DIR.parents[1]))
+    from benchmarks.mjcf import files
+
+    stale = [name for name, text in files(model).items() if (MJCF_DIR / name).read_text() != text]
     peers = {name: mujoco_case(file) for name, file in MUJOCO_CASES.items()}
     m, d, _ = peers["MuJoCo mj_step(nstep=3000), bare skeleton"]
     max_dq = check_same_skeleton(model, mujoco, m, d)
@@ -180,6 +185,14 @@ def main() -> int:
     )
     print(f"CPU: {cpu_model()}")
     print(f"default model outcome: {outcome.label} / {outcome.strategy}")
+    print(
+        f"MJCF files of {MJCF_DIR}: "
+        + (
+            f"OUT OF DATE with the default model: {', '.join(stale)}"
+            if stale
+            else "up to date with the default model"
+        )
+    )
     print(f"same-skeleton check: max |Δθ| synstand vs MuJoCo over a 0.5 s passive release = {max_dq:.2e} rad")
     print(
         f"1-min load average during the run: {load:.2f} on {os.cpu_count()} CPUs (wall times "
@@ -225,6 +238,7 @@ def main() -> int:
                     "results": results,
                     "load_average_1min": load,
                     "cpu_model": cpu_model(),
+                    "mjcf_out_of_date": stale,
                     "ratio_mujoco_over_synstand_full": mj_ms / full,
                     "cpu_ratio_mujoco_over_synstand_full": mj_cpu / full_cpu,
                     "peer_ratios_over_synstand_full": peer_ratios,
