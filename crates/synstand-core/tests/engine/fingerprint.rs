@@ -91,5 +91,11 @@ fn engine_fingerprint_is_pinned() {
         }
     }
     let hash = synstand_core::load::sha256_hex(&bytes);
-    assert_eq!(hash, PINNED, "engine fingerprint changed ({} bytes hashed); runs:\n{summary}", bytes.len());
+    assert_eq!(
+        hash,
+        PINNED,
+        "engine fingerprint changed ({} bytes hashed): an optimisation must not change it; a deliberate change of \
+         the model or the outcome logic pins the new hash (left) in PINNED. Runs:\n{summary}",
+        bytes.len()
+    );
 }
