@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -14,6 +15,16 @@ from synstand.errors import ModelFileError, ModelFileNotFoundError
 
 #: The largest synergy file read (as the core's model and data files: 64 MiB).
 _MAX_FILE_BYTES = 64 << 20
+
+#: The environment variable naming data folders a model file's files may come from, besides
+#: its own folder (see `Model.from_toml`).
+DATA_PATH_ENV = "SYNSTAND_DATA_PATH"
+
+
+def data_path_from_env() -> list[str]:
+    """The folders of `SYNSTAND_DATA_PATH` (`os.pathsep`-separated; empty entries skipped)."""
+    return [d for d in os.environ.get(DATA_PATH_ENV, "").split(os.pathsep) if d]
+
 
 #: The model files in a source checkout (crates/synstand-core/assets, which the repository's
 #: models/ links to). An installed wheel has no such folder: the core embeds these files
@@ -70,9 +81,15 @@ class Model:
         return cls(_core.Model.default())
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> Model:
-        """Load a model file; its data files are resolved relative to its folder."""
-        return cls(_core.Model.from_toml(str(path)))
+    def from_toml(cls, path: str | Path, *, data_path: Sequence[str | Path] = ()) -> Model:
+        """Load a model file. The files it names (`extends`, `reference.file`, `synergies.file`)
+        must be inside its folder (the folder of the file it resolves to) or inside a data
+        folder: one of `data_path` or of the environment variable `SYNSTAND_DATA_PATH` (folders
+        separated by `os.pathsep`), searched in that order after the model's own folder. A name
+        that leaves them (`..`, an absolute path, a symbolic link pointing elsewhere) is a
+        `ModelFileError` naming the field and the name as written."""
+        dirs = [str(d) for d in data_path] + data_path_from_env()
+        return cls(_core.Model.from_toml(str(path), dirs))
 
     @classmethod
     def variant(cls, name: str) -> Model:

@@ -92,7 +92,7 @@ def test_non_model_targets_are_not_quoted(tmp_path):
         (tmp_path / "p.toml").write_text('extends = "/etc/passwd"\n')
         with pytest.raises(SynstandError) as e:
             synstand.Model.from_toml(tmp_path / "p.toml")
-        assert "/etc/passwd" in str(e.value) and "root" not in str(e.value)
+        assert "/etc/passwd" in str(e.value) and "root:" not in str(e.value) and ":0:0:" not in str(e.value)
         assert "\n" not in str(e.value)
 
 
@@ -100,8 +100,10 @@ def test_non_model_targets_are_not_quoted(tmp_path):
 def test_devices_and_folders_are_refused_unread(tmp_path):
     (tmp_path / "z.toml").write_text('extends = "/dev/zero"\n')
     t0 = time.perf_counter()
-    with pytest.raises(SynstandError, match="/dev/zero: not a regular file"):
+    with pytest.raises(SynstandError, match='extends = "/dev/zero" is outside the model file'):
         synstand.Model.from_toml(tmp_path / "z.toml")
+    with pytest.raises(SynstandError, match="/dev/zero: not a regular file"):
+        synstand.Model.from_toml(tmp_path / "z.toml", data_path=["/dev"])
     with pytest.raises(SynstandError, match="not a regular file"):
         synstand.Model.from_toml("/dev/zero")
     with pytest.raises(SynstandError, match="not a regular file"):

@@ -27,10 +27,18 @@ pub enum ModelError {
     #[error("cannot read {path}: {message}")]
     NotFound { path: String, message: String },
 
+    /// A data file whose content differs from the sha256 its model file gives. Only the model
+    /// file's hash is shown: the file may be anything, its own hash is not printed.
     #[error(
-        "{path}: content hash mismatch (model file says sha256 {expected}, file has {actual}); regenerate the file or update the hash"
+        "{path}: content hash mismatch ({file} gives {field} sha256 {expected}; the file's content differs): \
+         regenerate the file or update the hash"
     )]
-    HashMismatch { path: String, expected: String, actual: String },
+    HashMismatch { path: String, file: String, field: String, expected: String },
+
+    /// A file named in a model file that lies outside the folders it may come from (Python:
+    /// `ModelFileError`). `name` is the path as written; what it resolves to is not shown.
+    #[error("{file}: {field} = {name:?} {message}")]
+    PathRefused { file: String, field: String, name: String, message: String },
 }
 
 impl ModelError {

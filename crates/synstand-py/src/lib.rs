@@ -37,7 +37,7 @@ fn error_class(e: &ModelError) -> &'static str {
         ModelError::OutOfRange { .. } | ModelError::NotFinite { .. } | ModelError::Invalid { .. } | ModelError::UnknownKey { .. } => {
             "ParameterError"
         }
-        ModelError::Parse { .. } | ModelError::Io { .. } => "ModelFileError",
+        ModelError::Parse { .. } | ModelError::Io { .. } | ModelError::PathRefused { .. } => "ModelFileError",
         ModelError::NotFound { .. } => "ModelFileNotFoundError",
         ModelError::HashMismatch { .. } => "HashMismatchError",
     }
@@ -129,9 +129,14 @@ impl PyModel {
         guard("Model.variant", || Model::variant(name).map(|inner| PyModel { inner }).map_err(err))
     }
 
+    /// Load a model file; the files it names must be inside its folder or one of `data_dirs`.
     #[staticmethod]
-    fn from_toml(path: &str) -> PyResult<Self> {
-        guard("Model.from_toml", || Model::from_toml_file(std::path::Path::new(path)).map(|inner| PyModel { inner }).map_err(err))
+    #[pyo3(signature = (path, data_dirs = Vec::new()))]
+    fn from_toml(path: &str, data_dirs: Vec<String>) -> PyResult<Self> {
+        let dirs: Vec<std::path::PathBuf> = data_dirs.into_iter().map(std::path::PathBuf::from).collect();
+        guard("Model.from_toml", || {
+            Model::from_toml_file_with(std::path::Path::new(path), &dirs).map(|inner| PyModel { inner }).map_err(err)
+        })
     }
 
     /// A copy with parameters changed: {dotted.path: number | bool | str}.

@@ -5,6 +5,7 @@
 
 mod csv;
 mod embedded;
+mod paths;
 mod schema;
 mod variants;
 
@@ -13,9 +14,10 @@ pub use embedded::{embedded_text, DEFAULT_MODEL_TOML, VARIANTS};
 
 use crate::error::{ModelError, Result};
 use crate::model::*;
+use paths::{Confinement, FileName};
 use schema::{synergies_from_specs, FileRef, ModelFile, SynergyFile};
 use sha2::{Digest, Sha256};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub fn sha256_hex(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
@@ -55,8 +57,24 @@ pub fn read_bounded(path: &Path) -> Result<Vec<u8>> {
 /// Where a model's files come from: `read` returns a referenced file's bytes, `key` names the
 /// file it resolves to (for cycle detection: a canonical path, or the name itself).
 pub(super) struct Source<'a> {
-    pub(super) read: &'a dyn Fn(&str) -> Result<Vec<u8>>,
-    pub(super) key: &'a dyn Fn(&str) -> String,
+    pub(super) read: &'a dyn Fn(&FileName) -> Result<Vec<u8>>,
+    pub(super) key: &'a dyn Fn(&FileName) -> Result<String>,
+}
+
+/// Read the file `f` names through `src` and check it against the sha256 its model file gives
+/// (the mismatch error names the file and the expected hash, never the file's own).
+pub(super) fn read_checked(src: &Source, f: &FileName, sha256: &str) -> Result<(Vec<u8>, String)> {
+    let bytes = (src.read)(f)?;
+    let actual = sha256_hex(&bytes);
+    if !sha256.eq_ignore_ascii_case(&actual) {
+        return Err(ModelError::HashMismatch {
+            path: f.name.into(),
+            file: f.file.into(),
+            field: f.field.replace(".file", ".sha256"),
+            expected: sha256.into(),
+        });
+    }
+    Ok((bytes, actual))
 }
 
 /// The files of an `extends` chain so far, outermost first: (name as written, key).
@@ -77,19 +95,29 @@ pub(super) fn quiet_toml_error(e: &toml::de::Error, text: &str) -> String {
 }
 
 impl Model {
-    /// Load a model file; data files are resolved relative to its folder. Files are read
-    /// through [`read_bounded`]; `extends` cycles and chains deeper than
-    /// [`MAX_EXTENDS_DEPTH`] are refused.
+    /// Load a model file; the files it names (`extends`, `reference.file`, `synergies.file`)
+    /// must be inside its folder (the folder of the file it resolves to), see
+    /// [`Model::from_toml_file_with`]. Files are read through [`read_bounded`]; `extends`
+    /// cycles and chains deeper than [`MAX_EXTENDS_DEPTH`] are refused.
     pub fn from_toml_file(path: &Path) -> Result<Model> {
+        Model::from_toml_file_with(path, &[])
+    }
+
+    /// [`Model::from_toml_file`] with data folders besides the model file's own: a relative
+    /// name is looked up in the model file's folder, then in each of `data_dirs` in turn; an
+    /// absolute one must lie in one of them. A name that leaves them (`..`, an absolute path
+    /// elsewhere, a symbolic link whose target is elsewhere) is refused with an error naming the
+    /// field and the name as written.
+    pub fn from_toml_file_with(path: &Path, data_dirs: &[PathBuf]) -> Result<Model> {
         let bytes = read_bounded(path)?;
         let text = String::from_utf8(bytes)
             .map_err(|_| ModelError::Parse { file: path.display().to_string(), message: "not UTF-8 text".into() })?;
-        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let canonical = |p: &Path| std::fs::canonicalize(p).map(|c| c.display().to_string()).unwrap_or_else(|_| p.display().to_string());
-        let read = |name: &str| read_bounded(&dir.join(name));
-        let key = |name: &str| canonical(&dir.join(name));
+        let confinement = Confinement::new(path, data_dirs)?;
+        let read = |f: &FileName| confinement.read(f);
+        let key = |f: &FileName| confinement.resolve(f).map(|p| p.display().to_string());
         let top = path.display().to_string();
-        Model::from_toml_in(&text, &top, &Source { read: &read, key: &key }, &[(top.clone(), canonical(path))], false)
+        let top_key = std::fs::canonicalize(path).map(|c| c.display().to_string()).unwrap_or_else(|_| top.clone());
+        Model::from_toml_in(&text, &top, &Source { read: &read, key: &key }, &[(top.clone(), top_key)], false)
     }
 
     /// Parse model TOML text. `read` returns the bytes of a referenced data file.
@@ -103,7 +131,7 @@ impl Model {
         Model::from_toml_in(
             text,
             file,
-            &Source { read, key: &|name: &str| name.to_string() },
+            &Source { read: &|f: &FileName| read(f.name), key: &|f: &FileName| Ok(f.name.to_string()) },
             &[(file.to_string(), file.to_string())],
             false,
         )
@@ -124,16 +152,11 @@ impl Model {
         if table.contains_key("extends") {
             return Model::from_variant(table, file, src, chain);
         }
-        let read = src.read;
         let mf: ModelFile = toml::from_str(text).map_err(&parse_err)?;
         let mut sources = Vec::new();
 
-        let mut read_checked = |r: &FileRef| -> Result<Vec<u8>> {
-            let bytes = read(&r.file)?;
-            let actual = sha256_hex(&bytes);
-            if !r.sha256.eq_ignore_ascii_case(&actual) {
-                return Err(ModelError::HashMismatch { path: r.file.clone(), expected: r.sha256.clone(), actual });
-            }
+        let mut read_checked = |field: &str, r: &FileRef| -> Result<Vec<u8>> {
+            let (bytes, actual) = read_checked(src, &FileName { file, field, name: &r.file }, &r.sha256)?;
             sources.push((r.file.clone(), actual));
             Ok(bytes)
         };
@@ -157,7 +180,7 @@ impl Model {
                     .sha256
                     .clone()
                     .ok_or_else(|| ModelError::invalid("synergies.sha256", "missing: a referenced file needs its content hash"))?;
-                let bytes = read_checked(&FileRef { file: f.clone(), sha256: sha })?;
+                let bytes = read_checked("synergies.file", &FileRef { file: f.clone(), sha256: sha })?;
                 let text = String::from_utf8(bytes).map_err(|_| ModelError::Parse { file: f.clone(), message: "not UTF-8 text".into() })?;
                 let sf: SynergyFile = toml::from_str(&text).map_err(|e| ModelError::Parse { file: f.clone(), message: e.to_string() })?;
                 sf.synergy
@@ -172,7 +195,7 @@ impl Model {
         };
         let synergies = synergies_from_specs(&specs, mf.synergies.onset_shift_s.as_deref(), mf.synergies.amplitude_scale.as_deref())?;
 
-        let ref_bytes = read_checked(&mf.reference)?;
+        let ref_bytes = read_checked("reference.file", &mf.reference)?;
         let reference = parse_reference_csv(&ref_bytes, &mf.reference.file)?;
 
         let model = Model {

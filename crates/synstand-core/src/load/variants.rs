@@ -1,8 +1,9 @@
 //! Variant files (`extends` a base model, `[set]` changes, optional `[synergies]`) and
 //! replacing a model's synergy set.
 
+use super::paths::FileName;
 use super::schema::{synergies_from_specs, SynergyFile};
-use super::{sha256_hex, ExtendsChain, Source, MAX_EXTENDS_DEPTH};
+use super::{read_checked, sha256_hex, ExtendsChain, Source, MAX_EXTENDS_DEPTH};
 use crate::error::{ModelError, Result};
 use crate::model::{Model, ParamValue};
 
@@ -13,13 +14,13 @@ fn chain_text(chain: &ExtendsChain, next: &str) -> String {
 
 impl Model {
     pub(super) fn from_variant(table: toml::Table, file: &str, src: &Source, chain: &ExtendsChain) -> Result<Model> {
-        let read = src.read;
         let mut base_name = String::new();
         let mut model: Option<Model> = None;
         for (key, value) in &table {
             match (key.as_str(), value) {
                 ("extends", toml::Value::String(b)) => {
-                    let key = (src.key)(b);
+                    let named = FileName { file, field: "extends", name: b };
+                    let key = (src.key)(&named)?;
                     if chain.iter().any(|(_, k)| *k == key) {
                         return Err(ModelError::invalid(
                             "extends",
@@ -35,7 +36,7 @@ impl Model {
                             ),
                         ));
                     }
-                    let bytes = read(b)?;
+                    let bytes = (src.read)(&named)?;
                     let text = String::from_utf8(bytes)
                         .map_err(|_| ModelError::Parse { file: b.clone(), message: "not UTF-8 text (not a model file?)".into() })?;
                     base_name = b.clone();
@@ -89,11 +90,7 @@ impl Model {
             let (Some(toml::Value::String(f)), Some(toml::Value::String(h))) = (syn.get("file"), syn.get("sha256")) else {
                 return Err(ModelError::invalid("synergies", "a variant's [synergies] needs `file` and `sha256`"));
             };
-            let bytes = read(f)?;
-            let actual = sha256_hex(&bytes);
-            if !h.eq_ignore_ascii_case(&actual) {
-                return Err(ModelError::HashMismatch { path: f.clone(), expected: h.clone(), actual });
-            }
+            let (bytes, _) = read_checked(src, &FileName { file, field: "synergies.file", name: f }, h)?;
             let text = String::from_utf8(bytes).map_err(|_| ModelError::Parse { file: f.clone(), message: "not UTF-8 text".into() })?;
             m = m.with_synergy_toml(&text, f)?;
         }

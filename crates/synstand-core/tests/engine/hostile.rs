@@ -129,9 +129,12 @@ fn extends_a_non_model_file_does_not_print_it() {
 fn files_that_are_not_regular_are_refused_unread() {
     let d = temp_dir("devzero");
     if std::path::Path::new("/dev/zero").exists() {
+        // Outside the model's folder: refused unread; inside an allowed one, not a regular file.
         std::fs::write(d.join("z.toml"), "extends = \"/dev/zero\"\n").unwrap();
         let t = std::time::Instant::now();
         let s = msg(&Model::from_toml_file(&d.join("z.toml")).unwrap_err());
+        assert!(s.contains("extends = \"/dev/zero\" is outside"), "{s}");
+        let s = msg(&Model::from_toml_file_with(&d.join("z.toml"), &[PathBuf::from("/dev")]).unwrap_err());
         assert!(s.contains("/dev/zero") && s.contains("not a regular file"), "{s}");
         assert!(t.elapsed().as_secs_f64() < 1.0);
         let s = msg(&Model::from_toml_file(std::path::Path::new("/dev/zero")).unwrap_err());

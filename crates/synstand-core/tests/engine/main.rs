@@ -19,6 +19,7 @@ mod intrinsic;
 mod model_files;
 mod muscle_law;
 mod outcome_labels;
+mod paths;
 mod postural_delay;
 mod round_trip;
 mod skeletal;

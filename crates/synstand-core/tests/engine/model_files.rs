@@ -159,8 +159,10 @@ fn hash_mismatch() {
     let text = DEFAULT_MODEL_TOML.replace(line, &format!("sha256 = \"{bad}\""));
     let e = err_of(&text);
     assert!(matches!(e, ModelError::HashMismatch { .. }), "{e}");
+    // The file's own hash is not shown (it may be any file): the model file's is.
     let actual = sha256_hex(&repo_reader("reference_motion.csv").unwrap());
-    assert_msg(&e, &["reference_motion.csv", &bad, &actual]);
+    assert_msg(&e, &["reference_motion.csv", "reference.sha256", &bad]);
+    assert!(!e.to_string().contains(&actual), "{e}");
     // And for the synergy file.
     let line = DEFAULT_MODEL_TOML.lines().skip_while(|l| !l.starts_with("[synergies]")).find(|l| l.starts_with("sha256")).unwrap();
     let e = err_of(&DEFAULT_MODEL_TOML.replace(line, &format!("sha256 = \"{bad}\"")));
