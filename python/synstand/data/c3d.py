@@ -150,22 +150,95 @@ def _axis(spec: str, where: str) -> tuple[int, float]:
     return "xyz".index(s), sign
 
 
+#: The tables of a mapping file and, for those with fixed keys, their keys.
+_MAPPING_TABLES = ("markers", "axes", "emg", "plates", "rates", "gaps", "mvc")
+_FIXED_KEYS = {"axes": ("forward", "up"), "rates": ("markers_hz", "analog_hz"), "gaps": ("max_fill_s",)}
+
+
+def _show(v: Any) -> str:
+    """A value as the error shows it: its TOML-ish repr, cut to one short line."""
+    r = repr(v)
+    return r if len(r) <= 60 and "\n" not in r else r[:57].replace("\n", " ") + "..."
+
+
+def _kind(v: Any) -> str:
+    """What a TOML value is, for an error message."""
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float)):
+        return "a number"
+    if isinstance(v, str):
+        return "text"
+    if isinstance(v, Mapping):
+        return "a table"
+    if isinstance(v, (list, tuple)):
+        return "a list"
+    return type(v).__name__
+
+
+def _label(v: Any, where: str) -> str:
+    """A C3D label: non-empty text."""
+    if not isinstance(v, str) or not v.strip():
+        got = "empty text" if isinstance(v, str) else _kind(v)
+        raise TrialError(f"{where} = {_show(v)}: {got}, expected a C3D label (non-empty text)")
+    return v
+
+
+def _number(v: Any, where: str, allowed: str, ok: Any) -> float:
+    """A finite number (not a boolean) with `ok(v)`; `allowed` says what is allowed, with unit."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TrialError(f"{where} = {_show(v)}: {_kind(v)}, expected a number {allowed}")
+    x = float(v)
+    if not (np.isfinite(x) and ok(x)):
+        raise TrialError(f"{where} = {_show(v)}: allowed {allowed}")
+    return x
+
+
 def _validate_mapping(m: Mapping[str, Any], where: str) -> None:
-    for r in m["markers"]:
+    """Refuse a mapping whose tables, keys or values have the wrong type or range, naming the
+    file, the field and the value (issue 16: `TA = 5` under [emg] used to fail later, unnamed)."""
+    for tbl in m:
+        if tbl not in _MAPPING_TABLES:
+            raise TrialError(f"{where}: unknown table [{tbl}] (allowed {list(_MAPPING_TABLES)})")
+    for tbl in _MAPPING_TABLES:
+        if not isinstance(m.get(tbl), Mapping):
+            raise TrialError(
+                f"{where}: {tbl} = {_show(m.get(tbl))}: {_kind(m.get(tbl))}, expected a table [{tbl}]"
+            )
+        for k in m[tbl]:
+            if tbl in _FIXED_KEYS and k not in _FIXED_KEYS[tbl]:
+                raise TrialError(f"{where}: [{tbl}] unknown key {k!r} (allowed {list(_FIXED_KEYS[tbl])})")
+    for r, lab in m["markers"].items():
         if r not in MARKER_ROLES:
             raise TrialError(f"{where}: [markers] {r!r} is not a marker role (allowed {MARKER_ROLES})")
+        _label(lab, f"{where}: [markers] {r}")
     missing = [r for r in ("ankle", "knee", "hip", "lumbar") if r not in m["markers"]]
     if missing or not ({"shoulder", "head"} & set(m["markers"])):
         raise TrialError(
             f"{where}: [markers] needs ankle, knee, hip, lumbar and shoulder or head (missing "
             f"{missing or ['shoulder/head']})"
         )
-    for k in m["emg"]:
+    for k, lab in m["emg"].items():
         if k not in MUSCLE_NAMES:
             raise TrialError(f"{where}: [emg] {k!r} is not a muscle (allowed {list(MUSCLE_NAMES)})")
-    for k in m["mvc"]:
-        if k not in MUSCLE_NAMES or not (isinstance(m["mvc"][k], (int, float)) and m["mvc"][k] > 0):
-            raise TrialError(f"{where}: [mvc] {k} = {m['mvc'][k]!r}: needs a muscle name and a value > 0")
+        _label(lab, f"{where}: [emg] {k}")
+    for k, v in m["mvc"].items():
+        if k not in MUSCLE_NAMES:
+            raise TrialError(f"{where}: [mvc] {k!r} is not a muscle (allowed {list(MUSCLE_NAMES)})")
+        _number(
+            v,
+            f"{where}: [mvc] {k}",
+            "> 0 (the EMG envelope at MVC, the file's analog units)",
+            lambda x: x > 0,
+        )
+    for comp in ("forward", "up"):
+        if comp not in m["axes"]:
+            raise TrialError(f'{where}: [axes] {comp} is missing (e.g. {comp} = "+x")')
+        if not isinstance(m["axes"][comp], str):
+            v = m["axes"][comp]
+            raise TrialError(
+                f"{where}: [axes] {comp} = {_show(v)}: {_kind(v)}, expected one of +x, -x, +y, -y, +z, -z"
+            )
     a1, a2 = (
         _axis(m["axes"]["forward"], f"{where}: [axes] forward"),
         _axis(m["axes"]["up"], f"{where}: [axes] up"),
@@ -175,13 +248,34 @@ def _validate_mapping(m: Mapping[str, Any], where: str) -> None:
     for p, spec in m["plates"].items():
         if p not in PLATE_ROLES:
             raise TrialError(f"{where}: [plates.{p}] is not a plate role (allowed {PLATE_ROLES})")
+        if not isinstance(spec, Mapping):
+            raise TrialError(
+                f"{where}: plates.{p} = {_show(spec)}: {_kind(spec)}, expected a table [plates.{p}]"
+            )
+        for comp in spec:
+            if comp not in ("forward", "up"):
+                raise TrialError(f"{where}: [plates.{p}] unknown key {comp!r} (allowed ['forward', 'up'])")
         for comp in ("forward", "up"):
             c = spec.get(comp)
             if not isinstance(c, Mapping) or "label" not in c:
                 raise TrialError(f'{where}: [plates.{p}] needs {comp} = {{ label = "...", scale = 1.0 }}')
-    g = m["gaps"].get("max_fill_s", 0.05)
-    if not (isinstance(g, (int, float)) and g >= 0):
-        raise TrialError(f"{where}: [gaps] max_fill_s = {g!r} must be ≥ 0")
+            for k in c:
+                if k not in ("label", "scale"):
+                    raise TrialError(
+                        f"{where}: [plates.{p}] {comp}.{k}: unknown key (allowed ['label', 'scale'])"
+                    )
+            _label(c["label"], f"{where}: [plates.{p}] {comp}.label")
+            if "scale" in c:
+                _number(
+                    c["scale"],
+                    f"{where}: [plates.{p}] {comp}.scale",
+                    "≠ 0 (N per analog unit)",
+                    lambda x: x != 0,
+                )
+    for k, v in m["rates"].items():
+        _number(v, f"{where}: [rates] {k}", "> 0 Hz", lambda x: x > 0)
+    if "max_fill_s" in m["gaps"]:
+        _number(m["gaps"]["max_fill_s"], f"{where}: [gaps] max_fill_s", "≥ 0 s", lambda x: x >= 0)
 
 
 def write_mapping(path: str | Path, mapping: Mapping[str, Any] | None = None) -> Path:
@@ -274,6 +368,8 @@ def read_trial(path: str | Path, mapping: Mapping[str, Any] | str | Path | None 
 
     p = Path(path)
     file = p.name
+    if isinstance(mapping, Mapping):
+        _validate_mapping(mapping, "mapping")
     m = mapping if isinstance(mapping, Mapping) else load_mapping(mapping)
     if not p.is_file():
         if not p.exists():
