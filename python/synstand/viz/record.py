@@ -23,10 +23,11 @@ stride))`` (+1 if T − 1 is not on it).
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -108,19 +109,58 @@ class MapLayer(Protocol):
 # Writing files
 
 
+def _write_error(path: Path, e: BaseException) -> OSError:
+    """A failed write of the recording `path` as one line naming it; its errno (that of an
+    OSError, or the `os error N` in the message of Rerun's writer) decides the exit code."""
+    if isinstance(e, OSError):
+        code, why = e.errno, e.strerror or str(e)
+    else:
+        found = re.search(r"os error (\d+)", str(e))
+        code, why = (
+            (int(found.group(1)) if found else errno.EIO),
+            str(e).splitlines()[0] if str(e) else repr(e),
+        )
+    return OSError(code, f"cannot write the recording {path}: {why}")
+
+
+def _remove(p: Path) -> None:
+    """Remove `p` if it is there (a parent that is a file is no error)."""
+    try:
+        p.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
 class _Recording:
     """A recording stream saved to `path` via a temporary file renamed on success, so a reader
-    never sees a half-written .rrd."""
+    never sees a half-written .rrd. Every failure to write (a folder where the file should be,
+    a parent that is a file, read-only, disk full) is one `OSError` naming `path`, and no
+    temporary file is left (issue 16)."""
 
     def __init__(self, path: str | Path, name: str, blueprint: rrb.Blueprint):
         self.path = Path(path)
         if self.path.is_dir():
             raise OSError(f"{self.path} is a directory, expected a .rrd file path")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and not self.path.is_file():  # a device, FIFO, socket: never replaced
+            raise OSError(errno.EINVAL, f"cannot write the recording {self.path}: not a regular file")
         self.tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        self.rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
-        self.rec.save(self.tmp, default_blueprint=blueprint)
-        self.rec.send_recording_name(name)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # Created here, so that a folder we cannot write fails with its errno, before Rerun.
+            os.close(os.open(self.tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644))
+        except OSError as e:
+            _remove(self.tmp)
+            blocking = [a for a in reversed(self.path.parents) if a.exists() and not a.is_dir()]
+            if blocking:  # mkdir says "File exists", open "Not a directory": name the culprit
+                e = OSError(errno.ENOTDIR, f"{blocking[0]} is not a folder")
+            raise _write_error(self.path, e) from None
+        try:
+            self.rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
+            self.rec.save(self.tmp, default_blueprint=blueprint)
+            self.rec.send_recording_name(name)
+        except RuntimeError as e:  # Rerun's writer
+            _remove(self.tmp)
+            raise _write_error(self.path, e) from None
 
     def close(self, ok: bool) -> None:
         try:
@@ -128,12 +168,33 @@ class _Recording:
             self.rec.disconnect()
             if ok:
                 if not self.tmp.is_file():  # the writer could not create it (read-only, full)
-                    raise OSError(f"{self.path}: cannot write the recording in {self.path.parent}")
+                    raise OSError(
+                        errno.EIO, f"cannot write the recording {self.path}: the writer made no file"
+                    )
                 # The content hash beside it (`sha256sum -c` format), read by `check_rrd`.
                 write_text(hash_path(self.path), f"{sha256_file(self.tmp)}  {self.path.name}\n")
                 os.replace(self.tmp, self.path)
+        except (OSError, RuntimeError) as e:
+            if ok:  # else the error of the logging itself is raised
+                raise _write_error(self.path, e) from None
         finally:
-            self.tmp.unlink(missing_ok=True)
+            _remove(self.tmp)
+
+    def write(self, log: Callable[[rr.RecordingStream], None]) -> Path:
+        """`log(stream)`, then close: the recording in place, or a one-line error and no temp file
+        (Rerun reports a failed write as a RuntimeError from the logging call or the flush)."""
+        ok = False
+        try:
+            log(self.rec)
+            ok = True
+        except RuntimeError as e:
+            self.close(False)
+            raise _write_error(self.path, e) from None
+        except BaseException:
+            self.close(False)
+            raise
+        self.close(ok)
+        return self.path
 
 
 def hash_path(rrd: Path) -> Path:
@@ -153,13 +214,7 @@ def write_run(
     """One run → one .rrd at `path` (parents created) with its default blueprint. Returns the path."""
     frame_indices(len(result.trajectory.t) if result.trajectory is not None else 1, stride)
     out = _Recording(path, name or "synstand run", blueprint_single(model.n_synergies))
-    ok = False
-    try:
-        log_run(out.rec, model, result, name=name, stride=stride, params=params)
-        ok = True
-    finally:
-        out.close(ok)
-    return out.path
+    return out.write(lambda rec: log_run(rec, model, result, name=name, stride=stride, params=params))
 
 
 def write_runs(
@@ -189,11 +244,11 @@ def write_runs(
     out = _Recording(
         path, title, blueprint_multi(names, n_syn, strategy_map is not None, synergy_names(widest))
     )
-    ok = False
-    try:
+
+    def log(rec: rr.RecordingStream) -> None:
         for (name, model, result), part, c in zip(runs, names, colours):
             log_run(
-                out.rec,
+                rec,
                 model,
                 result,
                 prefix=f"runs/{part}/",
@@ -202,17 +257,15 @@ def write_runs(
                 stride=stride,
                 params=(params or {}).get(name),
             )
-        out.rec.log(
+        rec.log(
             "outcome",
             rr.TextDocument(_summary_markdown(runs, colours, title), media_type=rr.MediaType.MARKDOWN),
             static=True,
         )
         if strategy_map is not None:
-            strategy_map.log(out.rec, {r[0]: c for r, c in zip(runs, colours)})
-        ok = True
-    finally:
-        out.close(ok)
-    return out.path
+            strategy_map.log(rec, {r[0]: c for r, c in zip(runs, colours)})
+
+    return out.write(log)
 
 
 # --------------------------------------------------------------------------------------------
