@@ -151,9 +151,9 @@ class _Recording:
         except OSError as e:
             _remove(self.tmp)
             blocking = [a for a in reversed(self.path.parents) if a.exists() and not a.is_dir()]
-            if blocking:  # mkdir says "File exists", open "Not a directory": name the culprit
-                e = OSError(errno.ENOTDIR, f"{blocking[0]} is not a folder")
-            raise _write_error(self.path, e) from None
+            # mkdir says "File exists", open "Not a directory": name the culprit.
+            cause = OSError(errno.ENOTDIR, f"{blocking[0]} is not a folder") if blocking else e
+            raise _write_error(self.path, cause) from None
         try:
             self.rec = rr.RecordingStream(APPLICATION_ID, send_properties=True)
             self.rec.save(self.tmp, default_blueprint=blueprint)
@@ -180,7 +180,7 @@ class _Recording:
         finally:
             _remove(self.tmp)
 
-    def write(self, log: Callable[[rr.RecordingStream], None]) -> Path:
+    def write(self, log: Callable[[rr.RecordingStream], object]) -> Path:
         """`log(stream)`, then close: the recording in place, or a one-line error and no temp file
         (Rerun reports a failed write as a RuntimeError from the logging call or the flush)."""
         ok = False
