@@ -112,7 +112,7 @@ fn names_inside_the_folder_load() {
     std::fs::rename(real.join("nominal_synergies.toml"), data.join("nominal_synergies.toml")).unwrap();
     let e = Model::from_toml_file(&real.join("default.toml")).unwrap_err();
     assert!(matches!(e, ModelError::NotFound { .. }) && e.to_string().contains("synergies.file"), "{e}");
-    assert_eq!(Model::from_toml_file_with(&real.join("default.toml"), &[data.clone()]).unwrap(), Model::default());
+    assert_eq!(Model::from_toml_file_with(&real.join("default.toml"), std::slice::from_ref(&data)).unwrap(), Model::default());
     // A data folder that does not exist is refused by name.
     let e = Model::from_toml_file_with(&real.join("default.toml"), &[root.join("nowhere")]).unwrap_err();
     assert!(e.to_string().contains("data folder") && e.to_string().contains("nowhere"), "{e}");
