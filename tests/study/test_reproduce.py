@@ -223,7 +223,8 @@ def test_figures_exist_and_are_not_trivial(out):
 
     text = (out / "report.md").read_text()
     names = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text)
-    assert len(names) == 8  # Fig. 4, 5, and 6–8 for both sets
+    assert len(names) == 9  # Fig. 4, 5, 6–8 for both sets, and the δ3 bands (boundaries)
+    assert "ensemble_bands.png" in names and "## Fig. 8 as a prediction" in text
     for n in names:
         p = out / n
         assert p.is_file() and p.stat().st_size > 20_000, n

@@ -510,7 +510,7 @@ def ensemble_bands(
     label, and strategy if stood up; hatched where the body stays up to the horizon), the
     paper's five points marked. `rows` are `study.ensemble.MemberResult.row()` dicts."""
     require("matplotlib", "plots", "drawing the ensemble figure")
-    fig, ax = plt.subplots(figsize=(10, 0.42 * len(rows) + 1.6))
+    fig, ax = plt.subplots(figsize=(10, max(4.0, 0.42 * len(rows) + 1.6)))
     for i, r in enumerate(rows):
         y = len(rows) - 1 - i
         for seg in r["segments"]:
