@@ -12,11 +12,18 @@ from rich.console import Console
 from rich.table import Table
 
 from synstand._core import MUSCLE_NAMES
-from synstand.cli._common import FINITE_FLOAT, FORCE_OPTION, check_output, progress_bar, stage_progress
+from synstand.cli._common import (
+    FINITE_FLOAT,
+    FORCE_OPTION,
+    MODEL_OPTION,
+    check_output,
+    load_model,
+    progress_bar,
+    stage_progress,
+)
 from synstand.data import extract, subject
 from synstand.data.extract import TrialsExtraction
 from synstand.data.synergy_file import read_synergy_toml
-from synstand.model import Model
 
 SYNTHETIC_WARNING = (
     "These trials are synthetic (the reference subject, built from known synergies): the result "
@@ -25,17 +32,6 @@ SYNTHETIC_WARNING = (
 )
 
 
-def _model(path: str | None) -> Model:
-    return Model.default() if path is None else Model.from_toml(path)
-
-
-MODEL_OPTION = click.option(
-    "--model",
-    "model_path",
-    type=click.Path(exists=True, dir_okay=False),
-    default=None,
-    help="model TOML (default: the default model)",
-)
 SYNERGY_OUT_OPTION = click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -86,7 +82,7 @@ def generate_cmd(
 ) -> None:
     """Write TRIALS synthetic trials (C3D: markers 200 Hz, seat and feet plates, EMG 1 kHz) + ground truth."""
     check_output(out, [model_path, syn_path], force=force)
-    model = _model(model_path)
+    model = load_model(model_path)
     if syn_path:
         model = model.with_synergies(syn_path)
     elif (
@@ -150,7 +146,7 @@ def synergies_cmd(
     check_output(out, [model_path], force=force)
     if keep is not None:
         check_output(keep, [model_path, out], force=force, option="--keep")
-    model = _model(model_path)
+    model = load_model(model_path)
     truth = model if model_path is not None else subject.provisional_model(model)
     with tempfile.TemporaryDirectory() as tmp:
         folder = keep if keep is not None else Path(tmp)
@@ -423,7 +419,7 @@ def extract_cmd(
 ) -> None:
     """Extract a synergy model from TRIALS (C3D) and write it as OUT."""
     check_output(out, [*trials, mapping, model_path], force=force)
-    model = _model(model_path)
+    model = load_model(model_path)
     win = extract.DEFAULT_WINDOW_S if window is None else (float(window[0]), float(window[1]))
     if not win[0] < 0 < win[1]:
         raise click.BadParameter(
