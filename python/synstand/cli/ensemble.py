@@ -28,11 +28,6 @@ from synstand.viz import figures
 DEFAULT_START = "extracted_synergies.toml"
 
 
-def _nearest(margins_ms: dict[str, float | None]) -> str:
-    finite = [m for m in margins_ms.values() if m is not None]
-    return f"{min(finite):.1f}" if finite else "no boundary"
-
-
 def register(group: click.Group) -> None:
     """Add `ensemble` to the `synstand` group."""
 
@@ -96,17 +91,16 @@ def register(group: click.Group) -> None:
         )
         con = Console()
         t = Table("member", "synergies", "pattern", "stays up at (ms)", "nearest boundary (ms)")
-        for r in rows:
+        for r in results:
             t.add_row(
-                r["member"],
-                r["synergies"],
-                "[green]holds[/]" if r["pattern_holds"] else "[red]no[/]",
-                ", ".join(f"{d:+d}" for d in r["stays_up_at_ms"]) or "none",
-                _nearest(r["margins_ms"]),
+                r.member.name,
+                r.synergies,
+                "[green]holds[/]" if r.pattern.holds else "[red]no[/]",
+                ", ".join(f"{d:+d}" for d in r.stays_up_at_ms) or "none",
+                r.nearest_boundary_text,
             )
         con.print(t)
-        n = sum(r["pattern_holds"] for r in rows if r["synergies"] == "nominal")
-        con.print(
-            f"the paper's pattern holds in {n} of {len(ensemble.members(model))} members (nominal synergies)"
-        )
+        nominal = [r for r in results if r.synergies == "nominal"]
+        n = sum(r.pattern.holds for r in nominal)
+        con.print(f"the paper's pattern holds in {n} of {len(nominal)} members (nominal synergies)")
         con.print(f"wrote {out / 'ensemble.json'}, {out / 'ensemble.md'}, {fig}")

@@ -17,7 +17,7 @@ along δ3 (`study/boundaries.py`). What the members are, and why:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -163,6 +163,17 @@ class MemberResult:
     segments: list[tuple[float, float, str]]
     margins_s: dict[float, float] = field(default_factory=dict)
 
+    @property
+    def stays_up_at_ms(self) -> list[int]:
+        """The paper's points (ms) at which the body stands and stays up to the horizon."""
+        return [round(r["d3_s"] * 1000) for r in self.pattern.rows if r["stays_up"]]
+
+    @property
+    def nearest_boundary_text(self) -> str:
+        """The distance (ms) of the paper's points to the nearest boundary, or "no boundary"."""
+        near = min(self.margins_s.values(), default=math.inf)
+        return f"{near * 1000:.1f}" if math.isfinite(near) else "no boundary"
+
     def row(self) -> dict[str, Any]:
         """A flat, JSON-able summary."""
         return {
@@ -170,7 +181,7 @@ class MemberResult:
             "synergies": self.synergies,
             "pattern_holds": self.pattern.holds,
             **{f"criterion: {k}": v for k, v in self.pattern.criteria.items()},
-            "stays_up_at_ms": [round(r["d3_s"] * 1000) for r in self.pattern.rows if r["stays_up"]],
+            "stays_up_at_ms": self.stays_up_at_ms,
             "boundaries": [
                 {"at_ms": b.at_s * 1000, "below": b.class_below, "above": b.class_above} for b in self.bounds
             ],
@@ -273,6 +284,18 @@ def _short(cls: str) -> str:
     return cls.replace("stood_up-", "")
 
 
+def spread_table(spread_by_kind: Mapping[str, Mapping[str, float]]) -> list[str]:
+    """`spread`'s result as the lines of a Markdown table."""
+    head = [
+        "| boundary (first of its kind per member) | members | min (ms) | median (ms) | max (ms) |",
+        "|---|---|---|---|---|",
+    ]
+    return head + [
+        f"| {_short(k)} | {v['members']} | {v['min_ms']:+.1f} | {v['median_ms']:+.1f} | {v['max_ms']:+.1f} |"
+        for k, v in spread_by_kind.items()
+    ]
+
+
 def markdown(results: list[MemberResult]) -> str:
     """The ensemble as Markdown: one row per member, then the boundaries' spread."""
     head = [
@@ -287,11 +310,10 @@ def markdown(results: list[MemberResult]) -> str:
         )
         failed = [k for k, ok in r.pattern.criteria.items() if not ok]
         verdict = "holds" if not failed else "no: " + ", ".join(failed)
-        ups = ", ".join(f"{round(x['d3_s'] * 1000):+d}" for x in r.pattern.rows if x["stays_up"]) or "none"
-        near = min(r.margins_s.values(), default=math.inf)
-        near_txt = f"{near * 1000:.1f}" if math.isfinite(near) else "no boundary"
+        ups = ", ".join(f"{d:+d}" for d in r.stays_up_at_ms) or "none"
         rows.append(
-            f"| {r.member.name} | {r.synergies} | {bounds or 'none'} | {verdict} | {ups} | {near_txt} |"
+            f"| {r.member.name} | {r.synergies} | {bounds or 'none'} | {verdict} | {ups} | "
+            f"{r.nearest_boundary_text} |"
         )
     kinds = list(dict.fromkeys(r.synergies for r in results))
     counts = [
@@ -304,12 +326,7 @@ def markdown(results: list[MemberResult]) -> str:
         "",
         "The paper's pattern holds " + ", and ".join(counts) + ".",
         "",
-        "| boundary (first of its kind per member) | members | min (ms) | median (ms) | max (ms) |",
-        "|---|---|---|---|---|",
-    ]
-    tail += [
-        f"| {_short(k)} | {v['members']} | {v['min_ms']:+.1f} | {v['median_ms']:+.1f} | {v['max_ms']:+.1f} |"
-        for k, v in spread(nominal).items()
+        *spread_table(spread(nominal)),
     ]
     if len(kinds) > 1:
         tail.append(f"(spread over the members with the {kinds[0]} synergies)")

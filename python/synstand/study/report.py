@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from synstand.study import ensemble
 from synstand.study.claims import _f, _fig8_cells
 from synstand.study.metrics import D3_S, DIAGNOSTIC_SET, SETS, SYNTHETIC_NOTE, run_name
 
@@ -154,13 +155,7 @@ def _boundaries_markdown(summary: Mapping[str, Any], figs: Mapping[str, Path]) -
             "postural gains ±20 %, η ±2 cm; the nominal synergies as they are), the paper's pattern "
             f"holds in **{n} of {len(members)}**; the boundaries' spread:",
             "",
-            "| boundary (first of its kind per member) | members | min (ms) | median (ms) | max (ms) |",
-            "|---|---|---|---|---|",
-        ]
-        lines += [
-            f"| {k.replace('stood_up-', '')} | {v['members']} | {v['min_ms']:+.1f} | {v['median_ms']:+.1f} | "
-            f"{v['max_ms']:+.1f} |"
-            for k, v in ens["spread"].items()
+            *ensemble.spread_table(ens["spread"]),
         ]
         lines += ["", "Every member's row: `ensemble.md`."]
     if "ensemble" in figs:

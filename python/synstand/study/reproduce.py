@@ -332,18 +332,22 @@ def run(
     sweep_check = _sweep_check(out, base, model_path, sets["nominal"], step)
     # Fig. 8 as a prediction: the δ3 boundaries of both sets and, for the nominal set, over the
     # ensemble (issue 8).
+    ens = (
+        ensemble.run(base, progress=step)
+        if (not quick if with_ensemble is None else with_ensemble) and sets["nominal"].shifted == 3
+        else []
+    )
     bounds = {}
     for key in ("nominal", "extracted"):
         if sets[key].shifted == 3:
             step("δ3 boundaries (bisection to 0.5 ms)", 0, 1)
-            bounds[key] = ensemble.evaluate(models[key], name=f"{key} set", synergies=key).row()
+            # The ensemble's first member is the nominal set's model itself: not evaluated twice.
+            found = ens[0] if key == "nominal" and ens else ensemble.evaluate(models[key], synergies=key)
+            bounds[key] = {**found.row(), "member": f"{key} set", "synergies": key}
     step("δ3 boundaries (bisection to 0.5 ms)", 1, 1)
-    ens_rows: list[dict[str, Any]] = []
-    ens_spread: dict[str, Any] = {}
-    if (not quick if with_ensemble is None else with_ensemble) and sets["nominal"].shifted == 3:
-        ens = ensemble.run(base, progress=step)
-        ens_rows = [r.row() for r in ens]
-        ens_spread = ensemble.spread(ens)
+    ens_rows = [r.row() for r in ens]
+    ens_spread = ensemble.spread(ens) if ens else {}
+    if ens:
         (out / "ensemble.md").write_text(ensemble.markdown(ens))
 
     # 4. Summary (results.json), figures, recordings, claims, report.
