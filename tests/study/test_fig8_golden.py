@@ -10,15 +10,15 @@ import pytest
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.4 (the short-range stiffness's history,
-#: delay-stable postural gains), models/nominal_synergies.toml of the calibration rule
-#: (docs/results.md, "Issue 7"; engine 0.3's is the yield_brake variant's).
+#: δ3 (s) → (label, strategy, stays_up): engine 0.5 (the stance stage's nonlinear internal
+#: model), models/nominal_synergies.toml of the calibration rule (docs/calibration.md H11;
+#: engine 0.4's is the linear_stance variant's, engine 0.3's the yield_brake variant's).
 GOLDEN = {
-    -0.10: ("fell_forward", "none", False),
-    -0.05: ("stood_up", "stabilisation", False),
+    -0.10: ("fell_backward", "none", False),
+    -0.05: ("fell_backward", "none", False),
     0.0: ("stood_up", "stabilisation", True),
-    0.05: ("stood_up", "stabilisation", False),
-    0.10: ("fell_backward", "none", False),
+    0.05: ("fell_forward", "none", False),
+    0.10: ("fell_forward", "none", False),
 }
 
 
@@ -56,3 +56,21 @@ def test_yield_brake_variant_is_the_engine_0_3_default(shift_s: float) -> None:
     assert v.get("intrinsic.bond_recovery_time_constant_s") == 0.0
     r = synstand.simulate(v, onset_shifts_s={3: shift_s}, duration_s=10.0, record=False)
     assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN_YIELD_BRAKE[shift_s]
+
+
+#: The engine-0.4 default, kept as the linear_stance variant (docs/results.md, its section).
+GOLDEN_LINEAR_STANCE = {
+    -0.10: ("fell_forward", "none", False),
+    -0.05: ("stood_up", "stabilisation", False),
+    0.0: ("stood_up", "stabilisation", True),
+    0.05: ("stood_up", "stabilisation", False),
+    0.10: ("fell_backward", "none", False),
+}
+
+
+@pytest.mark.parametrize("shift_s", sorted(GOLDEN_LINEAR_STANCE))
+def test_linear_stance_variant_is_the_engine_0_4_default(shift_s: float) -> None:
+    v = synstand.Model.variant("linear_stance")
+    assert v.get("stance.nonlinear_every_steps") == 0.0
+    r = synstand.simulate(v, onset_shifts_s={3: shift_s}, duration_s=10.0, record=False)
+    assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN_LINEAR_STANCE[shift_s]

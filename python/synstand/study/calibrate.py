@@ -11,13 +11,15 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   measured kinematics, RMS rad) + distance to the start set (½‖x‖² in gene units), with
   penalties for not standing up and for not staying up to the model's horizon, over an ensemble
   of bodies (the nominal, +5 % trunk and thigh mass, −5 % strength, +2 cm chair) so the optimum is
-  not a knife edge, and for falling after a push of ±60 N for 0.1 s at 5 s; and penalties on the
+  not a knife edge, and for falling after a push of ±60 N for 0.1 s at 5 s or of ±100 N for 0.1 s
+  at the nominal run's own success (the stance stage's catch); and penalties on the
   nominal run outside issue 7's physiological bounds (peak activation > 0.8, peak muscle torque
   above 1.0 / 1.5 / 1.5 N·m/kg per leg at ankle / knee / hip, a rise feedback share > 0.3 at a
   joint, the delay-free element dissipating > 20 % of the muscles' positive work).
-- **Search**: CMA-ES (the `cma` package; Hansen 2016) from the start set, σ₀ = 0.5 gene units,
-  genes bounded to ±3, a fixed population; each generation's candidates × scenarios run on the
-  parallel sweep engine (bitwise deterministic whatever the thread count), so a seed gives the
+- **Search**: CMA-ES (the `cma` package; Hansen 2016) from the start set, σ₀ = 0.05 gene units
+  (the standing set around the start is thin: docs/calibration.md H9), genes bounded to ±3, a
+  fixed population, the start set's own cost as the first best; each generation's candidates ×
+  scenarios run on the parallel sweep engine (bitwise deterministic whatever the thread count), so a seed gives the
   same bytes. A checkpoint after every generation makes it restartable.
 
 The choices and the dated log of any change to the rule: docs/calibration.md.
@@ -54,7 +56,7 @@ class Settings:
 
     generations: int = 200
     population: int = 16
-    sigma0: float = 0.5
+    sigma0: float = 0.05
     gene_bound: float = 3.0
     seed: int = 0
     tracking_weight_per_rad: float = 100.0
@@ -62,6 +64,9 @@ class Settings:
     push_force_n: float = 60.0
     push_start_s: float = 5.0
     push_duration_s: float = 0.1
+    #: A push of ± this force for `push_duration_s` at the nominal run's own success (the stance
+    #: stage's catch, docs/calibration.md H11); 0 = none.
+    success_push_force_n: float = 100.0
     #: The ensemble of bodies: dotted-path changes relative to the model (scaled by `_scaled`).
     ensemble: tuple[tuple[tuple[str, float], ...], ...] = (
         (),
@@ -198,28 +203,45 @@ def calibrate(
     paths = list(genome.values(np.zeros(genome.dim)).keys())
     # The checkpoint belongs to this search: these settings, this start set and this body.
     key = (asdict(s), genome.start, [(path, value) for path, value, *_ in base.params()])
+    models = [base.replace(ch) if ch else base for _, ch in scen]
+    horizon = base.get("simulation.duration_s")
+
+    def evaluate(xs: Sequence[np.ndarray]) -> list[float]:
+        rows = np.array([[v[p] for p in paths] for v in map(genome.values, xs)])
+        runs = [_core.SweepEngine(m.core, [(paths, rows)], None, threads).run(0, len(xs)) for m in models]
+        if s.success_push_force_n > 0.0:
+            # The pushes at each candidate's own success (a candidate that does not stand up gets
+            # its push after the horizon: not held, as its nominal run).
+            t = np.array([_metric(runs[0], i, "success_time_s") for i in range(len(xs))])
+            t = np.where(np.isfinite(t), t, horizon)
+            cols = [*paths, "perturbation.start_s", "perturbation.force_x_n", "perturbation.duration_s"]
+            for f in (s.success_push_force_n, -s.success_push_force_n):
+                extra = np.column_stack([t, np.full(len(xs), f), np.full(len(xs), s.push_duration_s)])
+                engine = _core.SweepEngine(base.core, [(cols, np.hstack([rows, extra]))], None, threads)
+                runs.append(engine.run(0, len(xs)))
+        return [
+            cost_of(runs, i, n_bodies, base, s) + s.distance_weight * float(np.dot(x, x))
+            for i, x in enumerate(xs)
+        ]
+
     state = _load_checkpoint(checkpoint, key)
     if state is None:
+        x0 = np.zeros(genome.dim)
         opts = {
             "seed": s.seed + 1,
             "popsize": s.population,
             "bounds": [-s.gene_bound, s.gene_bound],
             "verbose": -9,
         }
-        es = cma.CMAEvolutionStrategy(np.zeros(genome.dim), s.sigma0, opts)
-        best = Result(genome.values(np.zeros(genome.dim)), math.inf, -1, [0.0] * genome.dim)
+        es = cma.CMAEvolutionStrategy(x0, s.sigma0, opts)
+        # The start set is the first best: the result is never worse than where the search starts.
+        best = Result(genome.values(x0), evaluate([x0])[0], -1, [0.0] * genome.dim)
         gen0 = 0
     else:
         es, best, gen0 = state
-    models = [base.replace(ch) if ch else base for _, ch in scen]
     for gen in range(gen0, s.generations):
         xs = es.ask()
-        rows = np.array([[v[p] for p in paths] for v in map(genome.values, xs)])
-        runs = [_core.SweepEngine(m.core, [(paths, rows)], None, threads).run(0, len(xs)) for m in models]
-        costs = [
-            cost_of(runs, i, n_bodies, base, s) + s.distance_weight * float(np.dot(x, x))
-            for i, x in enumerate(xs)
-        ]
+        costs = evaluate(xs)
         es.tell(xs, costs)
         i = int(np.argmin(costs))
         if costs[i] < best.cost:

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "c4f7b9dd29f586da2ca1587e1aac30e0d6870866aae18525338af16d740b213f";
+const PINNED: &str = "0baec97f31cdb320ab2586f2c0285618e0747e6431f641fb211da9820ce9a8a5";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

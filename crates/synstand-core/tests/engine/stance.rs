@@ -169,6 +169,7 @@ fn handover_fades_the_synergies_into_the_tone() {
 fn nonlinear_step_zero_is_the_recomputation_period() {
     let mut coarse = Model::default();
     coarse.set_param("stance.nonlinear_every_steps", 5.0).unwrap();
+    coarse.set_param("stance.nonlinear_step_steps", 0.0).unwrap();
     let mut named = coarse.clone();
     named.set_param("stance.nonlinear_step_steps", 5.0).unwrap();
     let mut fine = coarse.clone();
@@ -179,19 +180,20 @@ fn nonlinear_step_zero_is_the_recomputation_period() {
     assert!(a.iter().zip(&c).any(|(x, y)| x != y), "a 1 ms step must change the prediction");
 }
 
-/// The catch at success (docs/calibration.md, H7–H8): the nonlinear internal model over the
-/// delay in 1 ms RK4 steps, recomputed every 50 ms, with the stage's own 100 N·m limit, holds a
-/// 100 N, 0.1 s push at the hip right at success, forward and backward, without sitting on its
-/// clip; the default's linear prediction (engaged with the rise still in its window) drops the
-/// backward one.
+/// The catch at success (docs/calibration.md, H7–H11): the default's nonlinear internal model
+/// over the delay in 1 ms RK4 steps, recomputed every 50 ms, with the stage's own 100 N·m limit,
+/// holds a 100 N, 0.1 s push at the hip right at success, forward and backward, without sitting
+/// on its clip; the linear prediction (engaged with the rise still in its window; the
+/// `linear_stance` variant's stage) with the same synergies drops one of them.
 #[test]
 fn exact_nonlinear_prediction_catches_a_push_at_success() {
-    let linear = Model::default();
-    let success_s = simulate(&Engine::new(linear.clone()), None, false).outcome.metric("success_time_s").unwrap();
-    let mut exact = linear.clone();
-    exact.set_param("stance.nonlinear_every_steps", 50.0).unwrap();
-    exact.set_param("stance.nonlinear_step_steps", 1.0).unwrap();
-    exact.set_param("stance.torque_limit_nm", 100.0).unwrap();
+    let exact = Model::default();
+    assert_eq!(exact.get_param("stance.nonlinear_step_steps").unwrap(), 1.0);
+    let success_s = simulate(&Engine::new(exact.clone()), None, false).outcome.metric("success_time_s").unwrap();
+    let mut linear = exact.clone();
+    for p in ["stance.nonlinear_every_steps", "stance.nonlinear_step_steps", "stance.torque_limit_nm"] {
+        linear.set_param(p, 0.0).unwrap();
+    }
     let quiet = simulate(&Engine::new(exact.clone()), None, false).outcome;
     assert!(quiet.stays_up && quiet.metric("stance_saturation_share").unwrap() < 0.10, "{quiet:?}");
     let pushed = |m: &Model, force_n: f64| {
@@ -202,5 +204,8 @@ fn exact_nonlinear_prediction_catches_a_push_at_success() {
         simulate(&Engine::new(p), None, false).outcome.stays_up
     };
     assert!(pushed(&exact, 100.0) && pushed(&exact, -100.0));
-    assert!(!pushed(&linear, -100.0), "the linear prediction holds it too: the test no longer tells them apart");
+    assert!(
+        !(pushed(&linear, 100.0) && pushed(&linear, -100.0)),
+        "the linear prediction holds both too: the test no longer tells them apart"
+    );
 }
