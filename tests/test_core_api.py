@@ -269,6 +269,8 @@ def test_shifts_as_sequence_mapping_and_replace_agree(model):
 
 
 def test_amplitude_scales(model):
+    # Full-length runs: a weaker synergy may end a run early at a body contact.
+    model = model.replace({"outcome.stop_at_body_contact": False})
     n = model.n_synergies
     base = synstand.simulate(model, duration_s=1.5)
     half = synstand.simulate(model, amplitude_scales={1: 0.5}, duration_s=1.5)

@@ -190,8 +190,12 @@ def test_bad_stride_and_missing_trajectory(tmp_path, model, run):
 def three_runs(model):
     runs = []
     for name, h in (("chair_0.45", 0.45), ("chair_0.50", 0.50), ("d3_-50ms", 0.555)):
-        m = model.replace(
-            {"chair.height_m": h, "synergy.3.onset_shift_s": -0.05 if name.startswith("d3") else 0.0}
+        m = model.replace(  # full 1 s runs: a fall must not end one early at a body contact
+            {
+                "chair.height_m": h,
+                "synergy.3.onset_shift_s": -0.05 if name.startswith("d3") else 0.0,
+                "outcome.stop_at_body_contact": False,
+            }
         )
         runs.append((name, m, synstand.simulate(m, duration_s=1.0)))
     return runs

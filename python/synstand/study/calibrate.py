@@ -19,8 +19,8 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
 - **Search**: CMA-ES (the `cma` package; Hansen 2016) from the start set, σ₀ = 0.05 gene units
   (the standing set around the start is thin: docs/calibration.md H9), genes bounded to ±3, a
   fixed population, the start set's own cost as the first best; each generation's candidates ×
-  scenarios run on the parallel sweep engine (bitwise deterministic whatever the thread count), so a seed gives the
-  same bytes. A checkpoint after every generation makes it restartable.
+  scenarios run on the parallel sweep engine (bitwise deterministic whatever the thread count),
+  so a seed gives the same bytes. A checkpoint after every generation makes it restartable.
 
 The choices and the dated log of any change to the rule: docs/calibration.md.
 """
@@ -203,22 +203,34 @@ def calibrate(
     paths = list(genome.values(np.zeros(genome.dim)).keys())
     # The checkpoint belongs to this search: these settings, this start set and this body.
     key = (asdict(s), genome.start, [(path, value) for path, value, *_ in base.params()])
-    models = [base.replace(ch) if ch else base for _, ch in scen]
     horizon = base.get("simulation.duration_s")
+    # Every scenario is a set of parameter changes: one sweep of candidates × scenarios, with the
+    # changed parameters as columns (so both threads stay busy while short runs end early).
+    scen_paths = sorted({p for _, ch in scen for p in ch})
+    scen_values = np.array([[ch.get(p, base.get(p)) for p in scen_paths] for _, ch in scen])
+
+    def sweep(cols: list[str], table: np.ndarray, parts: int) -> list[dict[str, Any]]:
+        """Run `table`'s rows (`parts` scenarios of equal length, one after the other) and split
+        the results by scenario."""
+        every = _core.SweepEngine(base.core, [(cols, table)], None, threads).run(0, len(table))
+        n = len(table) // parts
+        return [{key: col[k * n : (k + 1) * n] for key, col in every.items()} for k in range(parts)]
 
     def evaluate(xs: Sequence[np.ndarray]) -> list[float]:
+        n = len(xs)
         rows = np.array([[v[p] for p in paths] for v in map(genome.values, xs)])
-        runs = [_core.SweepEngine(m.core, [(paths, rows)], None, threads).run(0, len(xs)) for m in models]
+        table = np.vstack([np.hstack([rows, np.tile(v, (n, 1))]) for v in scen_values])
+        runs = sweep([*paths, *scen_paths], table, len(scen))
         if s.success_push_force_n > 0.0:
             # The pushes at each candidate's own success (a candidate that does not stand up gets
             # its push after the horizon: not held, as its nominal run).
-            t = np.array([_metric(runs[0], i, "success_time_s") for i in range(len(xs))])
+            t = np.array([_metric(runs[0], i, "success_time_s") for i in range(n)])
             t = np.where(np.isfinite(t), t, horizon)
             cols = [*paths, "perturbation.start_s", "perturbation.force_x_n", "perturbation.duration_s"]
-            for f in (s.success_push_force_n, -s.success_push_force_n):
-                extra = np.column_stack([t, np.full(len(xs), f), np.full(len(xs), s.push_duration_s)])
-                engine = _core.SweepEngine(base.core, [(cols, np.hstack([rows, extra]))], None, threads)
-                runs.append(engine.run(0, len(xs)))
+            f, dur = s.success_push_force_n, s.push_duration_s
+            push = [np.column_stack([t, np.full(n, g), np.full(n, dur)]) for g in (f, -f)]
+            table = np.vstack([np.hstack([rows, p]) for p in push])
+            runs += sweep(cols, table, 2)
         return [
             cost_of(runs, i, n_bodies, base, s) + s.distance_weight * float(np.dot(x, x))
             for i, x in enumerate(xs)
