@@ -127,6 +127,7 @@ def main() -> int:
     model = synstand.Model.default()
     p_model = passive(model)
     own = synstand.Model.variant("own_posture")
+    linear = synstand.Model.variant("linear_stance")
     q0 = np.array([model.get(f"initial.q_rad.{j}") for j in JOINTS])
     n_steps = int(round(DURATION_S / DT_S))
 
@@ -166,6 +167,10 @@ def main() -> int:
         (
             "synstand simulate, own_posture variant (default before issue 7), record=False",
             lambda: synstand.simulate(own, duration_s=DURATION_S, record=False),
+        ),
+        (
+            "synstand simulate, linear_stance variant (the engine-0.4 default), record=False",
+            lambda: synstand.simulate(linear, duration_s=DURATION_S, record=False),
         ),
         (
             "synstand simulate, passive skeleton, record=False",
@@ -224,6 +229,11 @@ def main() -> int:
         peer_ratios[r["case"]] = {"wall": wall, "cpu": cpu}
         print(f"  {r['case']:<{w}}  {wall:6.2f}x wall, {cpu:6.2f}x CPU{goals.get(j, '')}")
     print(f"synstand full 3 s run: {full:.2f} ms wall, {full_cpu:.2f} ms CPU (goal ≤ 3 ms)")
+    own_ms, linear_ms = results[2]["median_ms"], results[3]["median_ms"]
+    print(
+        f"stages, same run: default ÷ own_posture {full / own_ms:.2f}x (issue 7: ≤ 2x); "
+        f"default ÷ linear_stance {full / linear_ms:.2f}x (the stance stage's nonlinear internal model)"
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(
