@@ -40,37 +40,40 @@ def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, r
     assert fig8.table_markdown(model) in page, "regenerate it: python -m tools.results_table"
 
 
-#: The engine-0.3 default, kept as the yield_brake variant (docs/results.md, its section).
-GOLDEN_YIELD_BRAKE = {
-    -0.10: ("fell_backward", "none", False),
-    -0.05: ("fell_backward", "none", False),
-    0.0: ("stood_up", "stabilisation", True),
-    0.05: ("stood_up", "stabilisation", True),
-    0.10: ("stood_up", "stabilisation", True),
+#: The earlier defaults, kept as variants (docs/results.md, their sections): variant → (a
+#: parameter that tells it from the default and its value, δ3 (s) → (label, strategy, stays_up)).
+GOLDEN_VARIANTS = {
+    # engine 0.3: the short-range stiffness without history
+    "yield_brake": (
+        ("intrinsic.bond_recovery_time_constant_s", 0.0),
+        {
+            -0.10: ("fell_backward", "none", False),
+            -0.05: ("fell_backward", "none", False),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("stood_up", "stabilisation", True),
+            0.10: ("stood_up", "stabilisation", True),
+        },
+    ),
+    # engine 0.4: the stance stage's linear prediction only
+    "linear_stance": (
+        ("stance.nonlinear_every_steps", 0.0),
+        {
+            -0.10: ("fell_forward", "none", False),
+            -0.05: ("stood_up", "stabilisation", False),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("stood_up", "stabilisation", False),
+            0.10: ("fell_backward", "none", False),
+        },
+    ),
 }
 
 
-@pytest.mark.parametrize("shift_s", sorted(GOLDEN_YIELD_BRAKE))
-def test_yield_brake_variant_is_the_engine_0_3_default(shift_s: float) -> None:
-    v = synstand.Model.variant("yield_brake")
-    assert v.get("intrinsic.bond_recovery_time_constant_s") == 0.0
+@pytest.mark.parametrize(
+    ("variant", "shift_s"), [(v, d) for v, (_, golden) in GOLDEN_VARIANTS.items() for d in sorted(golden)]
+)
+def test_variant_is_its_engines_default(variant: str, shift_s: float) -> None:
+    (path, value), golden = GOLDEN_VARIANTS[variant]
+    v = synstand.Model.variant(variant)
+    assert v.get(path) == value
     r = synstand.simulate(v, onset_shifts_s={3: shift_s}, duration_s=10.0, record=False)
-    assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN_YIELD_BRAKE[shift_s]
-
-
-#: The engine-0.4 default, kept as the linear_stance variant (docs/results.md, its section).
-GOLDEN_LINEAR_STANCE = {
-    -0.10: ("fell_forward", "none", False),
-    -0.05: ("stood_up", "stabilisation", False),
-    0.0: ("stood_up", "stabilisation", True),
-    0.05: ("stood_up", "stabilisation", False),
-    0.10: ("fell_backward", "none", False),
-}
-
-
-@pytest.mark.parametrize("shift_s", sorted(GOLDEN_LINEAR_STANCE))
-def test_linear_stance_variant_is_the_engine_0_4_default(shift_s: float) -> None:
-    v = synstand.Model.variant("linear_stance")
-    assert v.get("stance.nonlinear_every_steps") == 0.0
-    r = synstand.simulate(v, onset_shifts_s={3: shift_s}, duration_s=10.0, record=False)
-    assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN_LINEAR_STANCE[shift_s]
+    assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == golden[shift_s]
