@@ -189,13 +189,13 @@ fn nonlinear_step_zero_is_the_recomputation_period() {
 fn exact_nonlinear_prediction_catches_a_push_at_success() {
     let exact = Model::default();
     assert_eq!(exact.get_param("stance.nonlinear_step_steps").unwrap(), 1.0);
-    let success_s = simulate(&Engine::new(exact.clone()), None, false).outcome.metric("success_time_s").unwrap();
+    let quiet = simulate(&Engine::new(exact.clone()), None, false).outcome;
+    assert!(quiet.stays_up && quiet.metric("stance_saturation_share").unwrap() < 0.10, "{quiet:?}");
+    let success_s = quiet.metric("success_time_s").unwrap();
     let mut linear = exact.clone();
     for p in ["stance.nonlinear_every_steps", "stance.nonlinear_step_steps", "stance.torque_limit_nm"] {
         linear.set_param(p, 0.0).unwrap();
     }
-    let quiet = simulate(&Engine::new(exact.clone()), None, false).outcome;
-    assert!(quiet.stays_up && quiet.metric("stance_saturation_share").unwrap() < 0.10, "{quiet:?}");
     let pushed = |m: &Model, force_n: f64| {
         let mut p = m.clone();
         p.set_param("perturbation.force_x_n", force_n).unwrap();
