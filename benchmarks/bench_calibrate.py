@@ -30,8 +30,8 @@ def main() -> None:
     args = ap.parse_args()
     start = synstand.Model.default().with_synergies(START)
     settings = rule.Settings(generations=args.generations)
-    pushes_at_success = 2 if settings.success_push_force_n > 0 else 0
-    runs_per_gen = settings.population * (len(rule.scenarios(start, settings)) + pushes_at_success)
+    runs_per_candidate = len(rule.scenarios(start, settings)) + len(rule.success_pushes(settings))
+    runs_per_gen = settings.population * runs_per_candidate
     t0 = time.perf_counter()
     res = rule.calibrate(start, settings, threads=args.threads)
     wall = time.perf_counter() - t0

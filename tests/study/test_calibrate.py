@@ -86,3 +86,9 @@ def test_written_file_loads_as_the_found_set(model: synstand.Model, tmp_path: Pa
     loaded = model.with_synergies(path)
     for p, v in res.values.items():
         assert loaded.get(p) == pytest.approx(v, rel=1e-12, abs=1e-12), p
+
+
+def test_success_pushes_are_a_pair_of_opposite_forces_or_none() -> None:
+    """The runs a candidate gets beyond `scenarios` (what bench_calibrate counts)."""
+    assert rule.success_pushes(rule.Settings(success_push_force_n=100.0)) == (100.0, -100.0)
+    assert rule.success_pushes(rule.Settings(success_push_force_n=0.0)) == ()

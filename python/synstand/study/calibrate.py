@@ -148,6 +148,13 @@ def scenarios(model: Model, s: Settings) -> list[tuple[str, dict[str, float]]]:
     return out
 
 
+def success_pushes(s: Settings) -> tuple[float, ...]:
+    """The forces (N) of the pushes every candidate gets at its own nominal success, after the
+    runs of `scenarios` (none when `success_push_force_n` is 0)."""
+    f = s.success_push_force_n
+    return (f, -f) if f > 0.0 else ()
+
+
 def _metric(r: Mapping[str, Any], i: int, name: str) -> float:
     return float(r["metrics"][i][_METRIC[name]])
 
@@ -221,16 +228,17 @@ def calibrate(
         rows = np.array([[v[p] for p in paths] for v in map(genome.values, xs)])
         table = np.vstack([np.hstack([rows, np.tile(v, (n, 1))]) for v in scen_values])
         runs = sweep([*paths, *scen_paths], table, len(scen))
-        if s.success_push_force_n > 0.0:
+        forces = success_pushes(s)
+        if forces:
             # The pushes at each candidate's own success (a candidate that does not stand up gets
             # its push after the horizon: not held, as its nominal run).
             t = np.array([_metric(runs[0], i, "success_time_s") for i in range(n)])
             t = np.where(np.isfinite(t), t, horizon)
             cols = [*paths, "perturbation.start_s", "perturbation.force_x_n", "perturbation.duration_s"]
-            f, dur = s.success_push_force_n, s.push_duration_s
-            push = [np.column_stack([t, np.full(n, g), np.full(n, dur)]) for g in (f, -f)]
+            dur = s.push_duration_s
+            push = [np.column_stack([t, np.full(n, g), np.full(n, dur)]) for g in forces]
             table = np.vstack([np.hstack([rows, p]) for p in push])
-            runs += sweep(cols, table, 2)
+            runs += sweep(cols, table, len(forces))
         return [
             cost_of(runs, i, n_bodies, base, s) + s.distance_weight * float(np.dot(x, x))
             for i, x in enumerate(xs)
