@@ -76,7 +76,7 @@ bench-calibrate: setup
 	$(BIN)/python benchmarks/bench_calibrate.py
 
 ## Issue 8's subject-seed check: the reference subject at seeds 1–5, each extracted and calibrated
-## by the rule, and the paper's pattern of each (≈ 5 min per seed on 2 cores; resumable).
+## by the rule, and the paper's pattern of each (engine 0.5: ≈ 15–20 min per seed on 2 cores; resumable).
 seeds: setup
 	$(BIN)/python -m tools.calibration.seeds --out out/seeds
 
