@@ -8,7 +8,7 @@ use crate::intrinsic::SrsSet;
 use crate::model::{Model, N_MUSCLES};
 use crate::muscle::{MuscleSet, Vec12};
 use crate::passive::joint_resistance;
-use crate::postural::{postural_torque, DelayLine, PosturalOut};
+use crate::postural::{postural_torque_with, CoupledGains, DelayLine, PosturalOut};
 use crate::reference;
 use crate::skeletal::{solve_spd4, Chain, Kinematics, Vec2, Vec4};
 use crate::stance::{StanceCommand, StanceDesign};
@@ -39,6 +39,8 @@ pub struct Engine {
     pub srs: SrsSet,
     /// The stance stage's design (None when it is off or has no stabilising design).
     pub stance: Option<StanceDesign>,
+    /// The postural PD's coupled gains (None: per joint, `postural.inertia_gains` off).
+    pub postural_gains: Option<CoupledGains>,
 }
 
 impl Engine {
@@ -47,7 +49,8 @@ impl Engine {
         let muscles = MuscleSet::new(&model);
         let srs = SrsSet::new(&model, &muscles.r);
         let stance = StanceDesign::new(&model, &chain, &muscles);
-        Engine { model, chain, muscles, srs, stance }
+        let postural_gains = CoupledGains::new(&model.postural, &chain);
+        Engine { model, chain, muscles, srs, stance, postural_gains }
     }
 }
 
@@ -195,9 +198,9 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
         PosturalOut::default()
     } else if m.postural.delay_s > 0.0 {
         let (dq, dqd) = ctl.delay.at(t - m.postural.delay_s);
-        postural_torque(&m.postural, &dq, &dqd, &integral, &filtered)
+        postural_torque_with(&m.postural, e.postural_gains.as_ref(), &dq, &dqd, &integral, &filtered)
     } else {
-        postural_torque(&m.postural, &(q_ref - q), &(qd_ref - qd), &integral, &filtered)
+        postural_torque_with(&m.postural, e.postural_gains.as_ref(), &(q_ref - q), &(qd_ref - qd), &integral, &filtered)
     };
 
     // Delay-free elements: short-range stiffness (intrinsic.rs), the older joint impedances

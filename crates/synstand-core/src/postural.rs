@@ -4,9 +4,12 @@
 //! at t − λ (exact at the RK4 stage times when λ is a multiple of the step); before the
 //! start the initial error is held. Optional first-order low-pass on the delayed velocity
 //! error (a state), and conditional-integration anti-windup.
+//!
+//! Gains: per joint (diagonal K_P, K_D from the model), or coupled through the chain's inertia
+//! (`postural.inertia_gains`, [`CoupledGains`]).
 
 use crate::model::Postural;
-use crate::skeletal::Vec4;
+use crate::skeletal::{Chain, Mat4, Vec4};
 
 /// Error samples x̂ − x at the accepted steps t0 + n·dt, in a ring buffer: only the most
 /// recent `capacity` samples (rounded up to a power of two) are kept, which is all the
@@ -88,9 +91,49 @@ pub struct PosturalOut {
     pub clipped: [bool; 4],
 }
 
-/// T_p from the delayed errors (dq, dqd), the integral state and the filter state.
+/// The coupled PD gains K_P = I(θ_d) ω_c² cos φ, K_D = I(θ_d) ω_c sin φ (I of eq. 1 at the
+/// design posture θ_d). On the gravity-free chain I θ̈ = K_P Δq + K_D Δq̇ gives θ̈ = ω_c² cos φ Δq
+/// + ω_c sin φ Δq̇ in every mode: each mode's loop crosses over at ω_c with the PD's phase lead φ,
+/// and with the delay λ keeps the margin φ − ω_c λ (the per-joint design's, docs/model.md §4, for
+/// one joint on 1/(I⁻¹)_jj, which leaves a joint between light segments, the hip and the lumbar,
+/// almost no gain). Standard modal (computed-torque) PD design: Craig, *Introduction to Robotics*,
+/// §10.5 (the model-based partitioning, here with a constant I).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoupledGains {
+    pub kp: Mat4,
+    pub kd: Mat4,
+}
+
+impl CoupledGains {
+    /// The gains of `p` on `chain`, or None when `postural.inertia_gains` is off.
+    pub fn new(p: &Postural, chain: &Chain) -> Option<CoupledGains> {
+        if !p.inertia_gains {
+            return None;
+        }
+        let q = Vec4::from(p.design_posture_rad.arr());
+        let inertia = chain.mass_matrix(&chain.kinematics(&q, &Vec4::zeros()));
+        let (wc, lead) = (p.crossover_radps, p.lead_deg.to_radians());
+        Some(CoupledGains { kp: inertia * (wc * wc * lead.cos()), kd: inertia * (wc * lead.sin()) })
+    }
+}
+
+/// T_p from the delayed errors (dq, dqd), the integral state and the filter state, with the
+/// per-joint gains of `p`.
 #[inline(always)]
 pub fn postural_torque(p: &Postural, dq: &Vec4, dqd: &Vec4, integral: &Vec4, filtered: &Vec4) -> PosturalOut {
+    postural_torque_with(p, None, dq, dqd, integral, filtered)
+}
+
+/// T_p as [`postural_torque`], with the coupled gains when `coupled` is given.
+#[inline(always)]
+pub fn postural_torque_with(
+    p: &Postural,
+    coupled: Option<&CoupledGains>,
+    dq: &Vec4,
+    dqd: &Vec4,
+    integral: &Vec4,
+    filtered: &Vec4,
+) -> PosturalOut {
     let mut out = PosturalOut::default();
     if !p.enabled {
         return out;
@@ -101,12 +144,17 @@ pub fn postural_torque(p: &Postural, dq: &Vec4, dqd: &Vec4, integral: &Vec4, fil
     assert!(lo <= hi, "min > max, or either was NaN. min = {lo:?}, max = {hi:?}");
     let wc = 2.0 * std::f64::consts::PI * p.derivative_filter_hz;
     let filter = p.derivative_filter_hz > 0.0;
+    if filter {
+        out.filter_rate = (dqd - filtered) * wc;
+    }
+    let vel_err = if filter { filtered } else { dqd };
+    // The coupled PD part, K_P Δq + K_D Δq̇ (per joint below when None).
+    let coupled_pd = coupled.map(|g| g.kp * dq + g.kd * vel_err);
     for k in 0..4 {
-        if filter {
-            out.filter_rate[k] = wc * (dqd[k] - filtered[k]);
-        }
-        let vel_err = if filter { filtered[k] } else { dqd[k] };
-        let raw = kp[k] * dq[k] + ki[k] * integral[k] + kd[k] * vel_err;
+        let raw = match &coupled_pd {
+            Some(v) => v[k] + ki[k] * integral[k],
+            None => kp[k] * dq[k] + ki[k] * integral[k] + kd[k] * vel_err[k],
+        };
         let tau = if raw < lo { lo } else { raw };
         let tau = if tau > hi { hi } else { tau };
         out.torque[k] = tau;

@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 12] = [
+pub const SWITCH_PATHS: [&str; 13] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -31,6 +31,7 @@ pub const SWITCH_PATHS: [&str; 12] = [
     "stance.handover",
     "outcome.stop_at_unrecoverable_exit",
     "outcome.stays_up_needed",
+    "postural.inertia_gains",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -110,6 +111,9 @@ impl Model {
         f("postural.torque_min_nm", &mut p.torque_min_nm, "N*m", -1e5, 0.0);
         f("postural.torque_max_nm", &mut p.torque_max_nm, "N*m", 0.0, 1e5);
         f("postural.derivative_filter_hz", &mut p.derivative_filter_hz, "Hz", 0.0, 1000.0);
+        f("postural.crossover_radps", &mut p.crossover_radps, "rad/s", 0.0, 100.0);
+        f("postural.lead_deg", &mut p.lead_deg, "deg", 0.0, 90.0);
+        visit_joints("postural.design_posture_rad", &mut p.design_posture_rad, "rad", -3.2, 3.2, f);
 
         let im = &mut self.impedance;
         visit_joints("impedance.stiffness_nm_per_rad", &mut im.stiffness_nm_per_rad, "N*m/rad", 0.0, 1e5, f);
@@ -206,7 +210,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -220,6 +224,7 @@ impl Model {
             (j, &mut self.stance.handover),
             (k, &mut self.outcome.stop_at_unrecoverable_exit),
             (l, &mut self.outcome.stays_up_needed),
+            (n, &mut self.postural.inertia_gains),
         ]
     }
 

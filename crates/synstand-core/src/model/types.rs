@@ -187,6 +187,30 @@ pub struct Postural {
     pub derivative_filter_hz: f64,
     /// Stop integrating a joint's error while its torque is clipped in the same direction.
     pub anti_windup: bool,
+    /// Coupled gains from the chain's inertia (postural.rs): K_P = I(θ_d) ω_c² cos φ,
+    /// K_D = I(θ_d) ω_c sin φ in place of the per-joint K_P, K_D (K_I stays per joint).
+    #[serde(default)]
+    pub inertia_gains: bool,
+    /// ω_c of the coupled design: every mode of the chain crosses over here.
+    #[serde(default = "default_crossover_radps")]
+    pub crossover_radps: f64,
+    /// φ, the PD's phase lead at ω_c.
+    #[serde(default = "default_lead_deg")]
+    pub lead_deg: f64,
+    /// θ_d, the posture whose inertia I(θ_d) the coupled design uses.
+    #[serde(default = "default_design_posture_rad")]
+    pub design_posture_rad: PerJoint,
+}
+
+fn default_crossover_radps() -> f64 {
+    5.0
+}
+fn default_lead_deg() -> f64 {
+    70.0
+}
+/// The seat-off posture of the per-joint design (models/default.toml).
+fn default_design_posture_rad() -> PerJoint {
+    PerJoint { ankle: 0.3, knee: 1.7, hip: 1.5, trunk: 0.6 }
 }
 
 /// The delay-free intrinsic muscle impedance (our addition, docs/model.md §10).
