@@ -5,20 +5,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.5 (the stance stage's nonlinear internal
-#: model), models/nominal_synergies.toml of the calibration rule (docs/calibration.md H11;
-#: engine 0.4's is the linear_stance variant's, engine 0.3's the yield_brake variant's).
+#: δ3 (s) → (label, strategy, stays_up): engine 0.6 (the rise's postural PD with gains coupled
+#: through the chain's inertia), models/nominal_synergies.toml of the calibration rule
+#: (docs/calibration.md H13; engine 0.5's is the per_joint_pd variant's, engine 0.4's the
+#: linear_stance variant's, engine 0.3's the yield_brake variant's).
 GOLDEN = {
-    -0.10: ("fell_backward", "none", False),
-    -0.05: ("fell_backward", "none", False),
+    -0.10: ("stood_up", "stabilisation", False),
+    -0.05: ("stood_up", "stabilisation", True),
     0.0: ("stood_up", "stabilisation", True),
-    0.05: ("fell_forward", "none", False),
-    0.10: ("fell_forward", "none", False),
+    0.05: ("stood_up", "stabilisation", True),
+    0.10: ("stood_up", "stabilisation", True),
 }
 
 
@@ -29,9 +31,15 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
     assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN[shift_s]
 
 
-def test_minus_100_ms_never_reaches_eta(model: synstand.Model) -> None:
+def test_minus_100_ms_reaches_eta_and_falls_later(model: synstand.Model) -> None:
+    """The paper's −100 ms never reaches η; on engine 0.6 it does, and falls after (engine 0.5,
+    the per_joint_pd variant, never reached it: below)."""
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
-    assert r.outcome.metrics["max_com_height_m"] < model.get("outcome.height_threshold_m")
+    assert r.outcome.metrics["max_com_height_m"] >= model.get("outcome.height_threshold_m")
+    assert np.isfinite(r.outcome.metrics["fall_time_s"])
+    v = synstand.Model.variant("per_joint_pd")
+    r = synstand.simulate(v, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
+    assert r.outcome.metrics["max_com_height_m"] < v.get("outcome.height_threshold_m")
 
 
 def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, repo_root: Path) -> None:
@@ -52,6 +60,17 @@ GOLDEN_VARIANTS = {
             0.0: ("stood_up", "stabilisation", True),
             0.05: ("stood_up", "stabilisation", True),
             0.10: ("stood_up", "stabilisation", True),
+        },
+    ),
+    # engine 0.5: the rise's postural PD with per-joint gains
+    "per_joint_pd": (
+        ("postural.inertia_gains", 0.0),
+        {
+            -0.10: ("fell_backward", "none", False),
+            -0.05: ("fell_backward", "none", False),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("fell_forward", "none", False),
+            0.10: ("fell_forward", "none", False),
         },
     ),
     # engine 0.4: the stance stage's linear prediction only

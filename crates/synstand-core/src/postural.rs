@@ -92,12 +92,13 @@ pub struct PosturalOut {
 }
 
 /// The coupled PD gains K_P = I(θ_d) ω_c² cos φ, K_D = I(θ_d) ω_c sin φ (I of eq. 1 at the
-/// design posture θ_d). On the gravity-free chain I θ̈ = K_P Δq + K_D Δq̇ gives θ̈ = ω_c² cos φ Δq
-/// + ω_c sin φ Δq̇ in every mode: each mode's loop crosses over at ω_c with the PD's phase lead φ,
-/// and with the delay λ keeps the margin φ − ω_c λ (the per-joint design's, docs/model.md §4, for
-/// one joint on 1/(I⁻¹)_jj, which leaves a joint between light segments, the hip and the lumbar,
-/// almost no gain). Standard modal (computed-torque) PD design: Craig, *Introduction to Robotics*,
-/// §10.5 (the model-based partitioning, here with a constant I).
+/// design posture θ_d; both × `coupled_gain_scale`, 1 in the design). On the gravity-free chain
+/// I θ̈ = K_P Δq + K_D Δq̇ gives θ̈ = ω_c² cos φ Δq + ω_c sin φ Δq̇ in every mode: each mode's loop
+/// crosses over at ω_c with the PD's phase lead φ, and with the delay λ keeps the margin
+/// φ − ω_c λ (the per-joint design's, docs/model.md §4, for one joint on 1/(I⁻¹)_jj, which
+/// leaves a joint between light segments, the hip and the lumbar, almost no gain). Standard
+/// modal (computed-torque) PD design: Craig, *Introduction to Robotics*, §10.5 (the model-based
+/// partitioning, here with a constant I).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoupledGains {
     pub kp: Mat4,
@@ -112,8 +113,8 @@ impl CoupledGains {
         }
         let q = Vec4::from(p.design_posture_rad.arr());
         let inertia = chain.mass_matrix(&chain.kinematics(&q, &Vec4::zeros()));
-        let (wc, lead) = (p.crossover_radps, p.lead_deg.to_radians());
-        Some(CoupledGains { kp: inertia * (wc * wc * lead.cos()), kd: inertia * (wc * lead.sin()) })
+        let (s, wc, lead) = (p.coupled_gain_scale, p.crossover_radps, p.lead_deg.to_radians());
+        Some(CoupledGains { kp: inertia * (s * wc * wc * lead.cos()), kd: inertia * (s * wc * lead.sin()) })
     }
 }
 

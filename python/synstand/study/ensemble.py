@@ -81,6 +81,8 @@ def members(model: Model) -> list[Member]:
     mass = [f"segments.{s}.mass_kg" for s in SEGMENTS]
     fmax = [f"muscles.{m}.f_max_n" for m in _core.MUSCLE_NAMES]
     gains = [f"postural.{g}.{j}" for g in ("kp_nm_per_rad", "kd_nms_per_rad") for j in JOINTS]
+    if model.get("postural.inertia_gains"):  # the coupled design: one factor on its K_P and K_D
+        gains = ["postural.coupled_gain_scale"]
     srs = ["intrinsic.stiffness_per_force_over_l_opt"]
     chair = model.get("chair.height_m")
     eta = model.get("outcome.height_threshold_m")

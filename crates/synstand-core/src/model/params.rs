@@ -114,6 +114,7 @@ impl Model {
         f("postural.crossover_radps", &mut p.crossover_radps, "rad/s", 0.0, 100.0);
         f("postural.lead_deg", &mut p.lead_deg, "deg", 0.0, 90.0);
         visit_joints("postural.design_posture_rad", &mut p.design_posture_rad, "rad", -3.2, 3.2, f);
+        f("postural.coupled_gain_scale", &mut p.coupled_gain_scale, "1", 0.0, 100.0);
 
         let im = &mut self.impedance;
         visit_joints("impedance.stiffness_nm_per_rad", &mut im.stiffness_nm_per_rad, "N*m/rad", 0.0, 1e5, f);

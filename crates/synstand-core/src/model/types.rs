@@ -200,6 +200,13 @@ pub struct Postural {
     /// θ_d, the posture whose inertia I(θ_d) the coupled design uses.
     #[serde(default = "default_design_posture_rad")]
     pub design_posture_rad: PerJoint,
+    /// A factor on the coupled K_P and K_D (1: the design; the ensemble's ±20 %).
+    #[serde(default = "default_coupled_gain_scale")]
+    pub coupled_gain_scale: f64,
+}
+
+fn default_coupled_gain_scale() -> f64 {
+    1.0
 }
 
 fn default_crossover_radps() -> f64 {

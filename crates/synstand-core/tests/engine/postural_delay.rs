@@ -257,3 +257,59 @@ fn ring_buffer_reads_what_the_whole_history_reads_within_its_span() {
     // Older than the kept span: the oldest kept sample is held (never read by the simulation).
     assert_eq!(short.at(0.5), short.at(3.999 - 0.127));
 }
+
+/// The coupled design (`postural.inertia_gains`): K_P = I(θ_d) ω_c² cos φ and K_D = I(θ_d) ω_c sin φ,
+/// so I⁻¹K_P and I⁻¹K_D are scalar at θ_d (every mode of the gravity-free chain has the same
+/// loop); that loop, L(s) = (ω_c² cos φ + ω_c sin φ s) e^{−sλ} / s², crosses over at ω_c with the
+/// margin φ − ω_c λ. The torque is the matrix PD, clipped per joint.
+#[test]
+fn coupled_gains_put_every_mode_at_the_crossover() {
+    let mut m = Model::default();
+    m.postural.inertia_gains = true;
+    m.postural.coupled_gain_scale = 1.0;
+    let e = Engine::new(m.clone());
+    let g = e.postural_gains.expect("inertia_gains on: coupled gains");
+    let p = &m.postural;
+    let (wc, phi) = (p.crossover_radps, p.lead_deg.to_radians());
+    let q = Vec4::from(p.design_posture_rad.arr());
+    let inertia = e.chain.mass_matrix(&e.chain.kinematics(&q, &Vec4::zeros()));
+    let inv = inertia.try_inverse().unwrap();
+    let (a, b) = (inv * g.kp, inv * g.kd);
+    for i in 0..4 {
+        for j in 0..4 {
+            let (ea, eb) = if i == j { (wc * wc * phi.cos(), wc * phi.sin()) } else { (0.0, 0.0) };
+            assert!((a[(i, j)] - ea).abs() < 1e-9 && (b[(i, j)] - eb).abs() < 1e-9, "I⁻¹K at ({i},{j})");
+        }
+    }
+    // |L(iω_c)| = 1 and the phase margin at the model's delay is positive (≈ 41°).
+    let (re, im) = (wc * wc * phi.cos(), wc * wc * phi.sin());
+    assert!(((re * re + im * im).sqrt() / (wc * wc) - 1.0).abs() < 1e-12);
+    let margin_deg = (phi - wc * p.delay_s).to_degrees();
+    assert!(margin_deg > 30.0, "phase margin {margin_deg}°");
+    // The hip and the lumbar joint get the slow modes' gains, not the free pelvis's ≈ 2 N·m/rad.
+    assert!(g.kp[(2, 2)] > 20.0 * p.kp_nm_per_rad.hip && g.kp[(3, 3)] > 10.0 * p.kp_nm_per_rad.trunk);
+
+    // The torque: K_P Δq + K_D Δq̇ (+ K_I ∫Δq per joint), clipped per joint.
+    let mut p = pd_only();
+    p.inertia_gains = true;
+    let (dq, dqd) = (Vec4::new(0.01, -0.02, 0.03, 0.01), Vec4::new(0.1, 0.0, -0.1, 0.2));
+    let o = synstand_core::postural::postural_torque_with(&p, Some(&g), &dq, &dqd, &Vec4::zeros(), &Vec4::zeros());
+    let expect = g.kp * dq + g.kd * dqd;
+    assert!((o.torque - expect).norm() < 1e-12);
+    p.torque_min_nm = -1.0;
+    p.torque_max_nm = 1.0;
+    let o = synstand_core::postural::postural_torque_with(&p, Some(&g), &(dq * 100.0), &dqd, &Vec4::zeros(), &Vec4::zeros());
+    let raw = g.kp * (dq * 100.0) + g.kd * dqd;
+    for k in 0..4 {
+        assert_eq!(o.torque[k], raw[k].clamp(-1.0, 1.0));
+        assert_eq!(o.clipped[k], raw[k].abs() > 1.0);
+    }
+    // `coupled_gain_scale` scales both.
+    let mut m2 = m.clone();
+    m2.postural.coupled_gain_scale = 1.2;
+    let g2 = Engine::new(m2).postural_gains.unwrap();
+    assert!((g2.kp - g.kp * 1.2).norm() < 1e-9 && (g2.kd - g.kd * 1.2).norm() < 1e-9);
+    // Off: no coupled gains, the per-joint PD.
+    m.postural.inertia_gains = false;
+    assert!(Engine::new(m).postural_gains.is_none());
+}
