@@ -438,7 +438,9 @@ impl StanceMemory {
     /// inputs (x̂_{n+1} = Φ x̂_n + Γ w_n).
     #[inline(always)]
     pub fn command_with(&mut self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet) -> (Vec4, [bool; 4], Vec12) {
-        if d.nonlinear_every == 0 || !d.predictive {
+        // Without a delay (L = 0) there is nothing to predict: x̂_n = x_n, as `command` gives (the
+        // linear advance below needs Γ from a delay of at least one step).
+        if d.nonlinear_every == 0 || !d.predictive || d.lag_steps == 0 {
             return self.command(d);
         }
         let n = self.len - 1;

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "0baec97f31cdb320ab2586f2c0285618e0747e6431f641fb211da9820ce9a8a5";
+const PINNED: &str = "7b007bafc07a17af395762669a21000cd6b8fbd71a094d5af3ae8b652cdbaa7e";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

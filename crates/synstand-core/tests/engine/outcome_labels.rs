@@ -207,6 +207,7 @@ fn runaway_and_non_finite_states_end_a_simulation_as_diverged() {
     assert_eq!(r.outcome.label, Label::Diverged);
     // A run that blows up midway (absurd stiff feedback, no clip, tiny delay).
     let mut m = Model::default();
+    m.postural.inertia_gains = false; // the per-joint gains below
     for j in ["ankle", "knee", "hip", "trunk"] {
         m.set_param(&format!("postural.kp_nm_per_rad.{j}"), 1e6).unwrap();
     }

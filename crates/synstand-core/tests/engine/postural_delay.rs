@@ -140,7 +140,19 @@ fn resampled_reference(m: &Model, n_s: Option<usize>, delta: f64) -> Reference {
 
 #[test]
 fn end_to_end_the_postural_torque_changes_exactly_lambda_after_a_reference_step() {
+    step_response_after_lambda(false);
+}
+
+/// The same with the coupled gains: at t_step + λ every joint's torque moves by its entry of
+/// K_P's knee column times Δ.
+#[test]
+fn end_to_end_the_coupled_torque_changes_exactly_lambda_after_a_reference_step() {
+    step_response_after_lambda(true);
+}
+
+fn step_response_after_lambda(coupled: bool) {
     let mut base = Model::default();
+    base.postural.inertia_gains = coupled;
     base.set_param("postural.delay_s", 0.1).unwrap();
     base.set_param("postural.enabled", 1.0).unwrap();
     // Unclipped, so that the step shows in the torque whatever the run does.
@@ -173,19 +185,24 @@ fn end_to_end_the_postural_torque_changes_exactly_lambda_after_a_reference_step(
     // … and at t_step + λ the knee torque has moved by K_P,knee · Δ (the other joints by
     // next to nothing: the body has only just started to feel the half-step of the last stages).
     assert!((ta.t[first] - (t_step + 0.1)).abs() < 1e-12);
-    let kp_knee = eb.model.postural.kp_nm_per_rad.knee;
-    let d_knee = tb.torque_postural[4 * first + 1] - ta.torque_postural[4 * first + 1];
-    println!("Δτ_knee at t_step + λ: {d_knee} (K_P Δ = {})", kp_knee * delta);
-    assert!((d_knee - kp_knee * delta).abs() < 0.01 * kp_knee * delta, "Δτ_knee {d_knee} vs K_P Δ {}", kp_knee * delta);
-    for k in [0, 2, 3] {
+    // The knee column of K_P (per joint: K_P,knee at the knee, 0 elsewhere).
+    let column: [f64; 4] = match &eb.postural_gains {
+        Some(g) => [g.kp[(0, 1)], g.kp[(1, 1)], g.kp[(2, 1)], g.kp[(3, 1)]],
+        None => [0.0, eb.model.postural.kp_nm_per_rad.knee, 0.0, 0.0],
+    };
+    assert_eq!(eb.postural_gains.is_some(), coupled);
+    let kp_knee = column[1];
+    for (k, kp_k) in column.iter().enumerate() {
         let d = tb.torque_postural[4 * first + k] - ta.torque_postural[4 * first + k];
-        assert!(d.abs() < 0.01 * kp_knee * delta, "joint {k}: {d}");
+        println!("Δτ joint {k} at t_step + λ: {d} (K_P Δ = {})", kp_k * delta);
+        assert!((d - kp_k * delta).abs() < 0.01 * kp_knee * delta, "joint {k}: Δτ {d} vs K_P Δ {}", kp_k * delta);
     }
 }
 
 #[test]
 fn without_delay_the_controller_acts_at_once() {
     let mut base = Model::default();
+    base.postural.inertia_gains = false; // per joint: a knee step moves the knee torque by K_P,knee Δ
     base.set_param("postural.delay_s", 0.0).unwrap();
     // P only: the D term would also see the reference's Hermite slope inside the step interval.
     for j in ["ankle", "knee", "hip", "trunk"] {
@@ -216,6 +233,7 @@ fn a_delay_between_steps_is_interpolated_linearly() {
     // λ = 100.5 steps: at the row t_step + λ − h/2 the controller sees the error half-way
     // between the samples at t_step − h and t_step, i.e. half the step; a row later, all of it.
     let mut base = Model::default();
+    base.postural.inertia_gains = false; // per joint: a knee step moves the knee torque by K_P,knee Δ
     base.set_param("postural.delay_s", 0.1005).unwrap();
     base.set_param("postural.torque_min_nm", -1e5).unwrap();
     base.set_param("postural.torque_max_nm", 1e5).unwrap();

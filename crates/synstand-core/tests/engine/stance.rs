@@ -113,11 +113,11 @@ fn default_model_stands_stays_up_and_survives_a_push() {
 
 /// Falls stay physical: a run that falls ends when the body reaches the floor or the chair, so
 /// no point of the body is ever more than 1 cm below the floor (issue 7's δ3 ∈ {−150, −100,
-/// +150} ms, and −50 ms).
+/// +150} ms, and −190 ms; on engine 0.6 the first three fall, +150 ms stays up).
 #[test]
 fn fallen_bodies_stop_at_the_floor() {
     let mut fell = 0;
-    for shift in [-0.15, -0.10, -0.05, 0.15] {
+    for shift in [-0.19, -0.15, -0.10, 0.15] {
         let mut m = Model::default();
         m.set_param("synergy.3.onset_shift_s", shift).unwrap();
         let r = simulate(&Engine::new(m), None, true);
