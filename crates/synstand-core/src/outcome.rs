@@ -230,6 +230,9 @@ pub struct Tracker {
     /// Since when the CoM, after an exit before success, has been outside on the exit side,
     /// moving away and down (reset when any of these stops holding).
     falling_out_since: Option<f64>,
+    /// When the fall became unrecoverable ([`OutcomeTracker::unrecoverable`]) first held: a run
+    /// that diverges after it is labelled by its fall, not `diverged`.
+    fall_decided_s: Option<f64>,
 }
 
 impl Tracker {
@@ -269,6 +272,7 @@ impl Tracker {
             tracking_time: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
+            fall_decided_s: None,
         }
     }
 
@@ -329,6 +333,9 @@ impl Tracker {
                 self.falling_out_since.get_or_insert(s.t);
             } else {
                 self.falling_out_since = None;
+            }
+            if self.fall_decided_s.is_none() && self.unrecoverable() {
+                self.fall_decided_s = Some(s.t);
             }
         }
         self.max_com_y = self.max_com_y.max(y);
@@ -444,8 +451,13 @@ impl Tracker {
         self.diverged || self.later_fall.is_some()
     }
 
+    /// The outcome label. `diverged` only when the state ran away before the outcome was
+    /// decided: a body that has already fallen past recovery (what `unrecoverable` tests, the
+    /// early stop's criterion) and then runs away — a backward fall that drives the knee deep
+    /// into the chair's front face — is labelled by its fall, as the early-stopped run is; its
+    /// stop reason stays `diverged`.
     pub fn label(&self) -> Label {
-        if self.diverged {
+        if self.diverged && self.fall_decided_s.is_none() {
             Label::Diverged
         } else if self.success.is_some() {
             Label::StoodUp
