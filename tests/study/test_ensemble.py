@@ -58,6 +58,17 @@ def test_members_are_valid_changes_of_the_model(model: synstand.Model) -> None:
     assert chair["chair.height_m"] == pytest.approx(model.get("chair.height_m") + 0.02)
 
 
+def test_postural_gain_members_scale_the_gains_the_model_uses(model: synstand.Model) -> None:
+    """±20 % of the gains that act: the coupled design's factor on the default (engine 0.6), the
+    per-joint K_P, K_D where `postural.inertia_gains` is off (the per_joint_pd variant)."""
+    up = next(m for m in E.members(model) if m.name == "postural gains +20 %").changes
+    assert model.get("postural.inertia_gains") == 1.0
+    assert up == {"postural.coupled_gain_scale": pytest.approx(1.2)}
+    per_joint = synstand.Model.variant("per_joint_pd")
+    up = next(m for m in E.members(per_joint) if m.name == "postural gains +20 %").changes
+    assert len(up) == 8 and up["postural.kp_nm_per_rad.hip"] == pytest.approx(1.2 * 2.3)
+
+
 def test_pattern_is_what_direct_simulations_show(model: synstand.Model) -> None:
     pat = E.pattern(model)
     eta = model.get("outcome.height_threshold_m")
