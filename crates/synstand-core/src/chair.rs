@@ -6,7 +6,12 @@ use crate::skeletal::{Chain, Kinematics, Vec2, Vec4};
 
 /// The chair force on the hip (world frame, N). Contact while the hip is below the seat
 /// height H and above the seat (x in [seat_x_min, seat_x_max]).
-/// Vertical: F_y = max(0, k (H − y_hip) − c ẏ_hip). Horizontal: F_x = −c_x ẋ_hip, |F_x| ≤ μ F_y.
+/// Vertical: F_y = max(0, k (H − y_hip) − c ẏ_hip). Horizontal: F_x = −c_x ẋ_hip, |F_x| ≤ μ F_y
+/// (the paper's damper); with `static_friction`, F_x = −(c_x + μ F_y / v_t) ẋ_hip, |F_x| ≤ μ F_y:
+/// Coulomb friction regularised below the transition speed v_t (the viscous regularisation of the
+/// friction survey of Armstrong-Hélouvry, Dupont & Canudas de Wit 1994; Simbody's and OpenSim's
+/// contact friction uses a transition velocity the same way, Sherman et al. 2011), so a load below
+/// μ F_y makes the hip creep at most |F_x| / (μ F_y / v_t) instead of sliding at |F_x| / c_x.
 #[inline(always)]
 pub fn chair_force(c: &Chair, k: &Kinematics) -> Vec2 {
     let (x, y) = (k.hip.x, k.hip.y);
@@ -15,9 +20,14 @@ pub fn chair_force(c: &Chair, k: &Kinematics) -> Vec2 {
     }
     let fy = (c.stiffness_npm * (c.height_m - y) - c.damping_nspm * k.hip_vel.y).max(0.0);
     let limit = c.friction_coefficient * fy;
+    let slope = if c.static_friction {
+        c.horizontal_damping_nspm + limit / c.friction_transition_mps
+    } else {
+        c.horizontal_damping_nspm
+    };
     // max/min, not clamp: the same for a finite limit, and no panic when a diverging state makes
     // it NaN (the run is then labelled diverged).
-    let fx = (-c.horizontal_damping_nspm * k.hip_vel.x).max(-limit).min(limit);
+    let fx = (-slope * k.hip_vel.x).max(-limit).min(limit);
     Vec2::new(fx, fy)
 }
 

@@ -8,7 +8,7 @@ use crate::model::Model;
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../../assets/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 15] = [
+const EMBEDDED_FILES: [(&str, &str); 17] = [
     ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../assets/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../assets/reference_motion.csv")),
@@ -22,6 +22,8 @@ const EMBEDDED_FILES: [(&str, &str); 15] = [
     ("linear_stance_synergies.toml", include_str!("../../assets/linear_stance_synergies.toml")),
     ("per_joint_pd.toml", include_str!("../../assets/per_joint_pd.toml")),
     ("per_joint_pd_synergies.toml", include_str!("../../assets/per_joint_pd_synergies.toml")),
+    ("sliding_seat.toml", include_str!("../../assets/sliding_seat.toml")),
+    ("sliding_seat_synergies.toml", include_str!("../../assets/sliding_seat_synergies.toml")),
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
     // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
     // reference subject's ground truth.
@@ -37,7 +39,8 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 }
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 6] = ["reference_impedance", "paper_literal", "own_posture", "yield_brake", "linear_stance", "per_joint_pd"];
+pub const VARIANTS: [&str; 7] =
+    ["reference_impedance", "paper_literal", "own_posture", "yield_brake", "linear_stance", "per_joint_pd", "sliding_seat"];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {
     EMBEDDED_FILES

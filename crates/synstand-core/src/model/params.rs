@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 13] = [
+pub const SWITCH_PATHS: [&str; 14] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -32,6 +32,7 @@ pub const SWITCH_PATHS: [&str; 13] = [
     "outcome.stop_at_unrecoverable_exit",
     "outcome.stays_up_needed",
     "postural.inertia_gains",
+    "chair.static_friction",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -100,6 +101,7 @@ impl Model {
         f("chair.damping_nspm", &mut c.damping_nspm, "N*s/m", 0.0, 1e6);
         f("chair.horizontal_damping_nspm", &mut c.horizontal_damping_nspm, "N*s/m", 0.0, 1e6);
         f("chair.friction_coefficient", &mut c.friction_coefficient, "1", 0.0, 10.0);
+        f("chair.friction_transition_mps", &mut c.friction_transition_mps, "m/s", 1e-4, 1.0);
         f("chair.seat_x_min_m", &mut c.seat_x_min_m, "m", -3.0, 3.0);
         f("chair.seat_x_max_m", &mut c.seat_x_max_m, "m", -3.0, 3.0);
 
@@ -211,7 +213,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -226,6 +228,7 @@ impl Model {
             (k, &mut self.outcome.stop_at_unrecoverable_exit),
             (l, &mut self.outcome.stays_up_needed),
             (n, &mut self.postural.inertia_gains),
+            (o, &mut self.chair.static_friction),
         ]
     }
 

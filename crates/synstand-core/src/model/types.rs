@@ -170,6 +170,18 @@ pub struct Chair {
     pub friction_coefficient: f64,
     pub seat_x_min_m: f64,
     pub seat_x_max_m: f64,
+    /// Static friction of the seat (chair.rs): the horizontal force reaches μ F_y once the hip
+    /// slides at `friction_transition_mps`, so a seated body no longer slides under any load.
+    /// Off: the paper's damper alone (engine ≤ 0.6).
+    #[serde(default)]
+    pub static_friction: bool,
+    /// v_t of the regularised Coulomb friction: the sliding speed at which it saturates.
+    #[serde(default = "default_friction_transition_mps")]
+    pub friction_transition_mps: f64,
+}
+
+fn default_friction_transition_mps() -> f64 {
+    0.01
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
