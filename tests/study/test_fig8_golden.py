@@ -48,9 +48,22 @@ def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, r
     assert fig8.table_markdown(model) in page, "regenerate it: python -m tools.results_table"
 
 
-#: The earlier defaults, kept as variants (docs/results.md, their sections): variant → (a
-#: parameter that tells it from the default and its value, δ3 (s) → (label, strategy, stays_up)).
+#: The earlier defaults, kept as variants, and the rejected static_seat model (docs/results.md, their
+#: sections): variant → (a parameter that tells it from the default and its value, δ3 (s) → (label,
+#: strategy, stays_up)).
 GOLDEN_VARIANTS = {
+    # docs/calibration.md H14 (not adopted): static friction on the seat; the strategy changes
+    # along δ3 (momentum below −56.4 ms), and every one of the five stands and stays up
+    "static_seat": (
+        ("chair.static_friction", 1.0),
+        {
+            -0.10: ("stood_up", "momentum", True),
+            -0.05: ("stood_up", "stabilisation", True),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("stood_up", "stabilisation", True),
+            0.10: ("stood_up", "stabilisation", True),
+        },
+    ),
     # engine 0.3: the short-range stiffness without history
     "yield_brake": (
         ("intrinsic.bond_recovery_time_constant_s", 0.0),
@@ -90,7 +103,7 @@ GOLDEN_VARIANTS = {
 @pytest.mark.parametrize(
     ("variant", "shift_s"), [(v, d) for v, (_, golden) in GOLDEN_VARIANTS.items() for d in sorted(golden)]
 )
-def test_variant_is_its_engines_default(variant: str, shift_s: float) -> None:
+def test_variant_keeps_its_fig8(variant: str, shift_s: float) -> None:
     (path, value), golden = GOLDEN_VARIANTS[variant]
     v = synstand.Model.variant(variant)
     assert v.get(path) == value

@@ -22,8 +22,8 @@ const EMBEDDED_FILES: [(&str, &str); 17] = [
     ("linear_stance_synergies.toml", include_str!("../../assets/linear_stance_synergies.toml")),
     ("per_joint_pd.toml", include_str!("../../assets/per_joint_pd.toml")),
     ("per_joint_pd_synergies.toml", include_str!("../../assets/per_joint_pd_synergies.toml")),
-    ("sliding_seat.toml", include_str!("../../assets/sliding_seat.toml")),
-    ("sliding_seat_synergies.toml", include_str!("../../assets/sliding_seat_synergies.toml")),
+    ("static_seat.toml", include_str!("../../assets/static_seat.toml")),
+    ("static_seat_synergies.toml", include_str!("../../assets/static_seat_synergies.toml")),
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
     // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
     // reference subject's ground truth.
@@ -40,7 +40,7 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
 pub const VARIANTS: [&str; 7] =
-    ["reference_impedance", "paper_literal", "own_posture", "yield_brake", "linear_stance", "per_joint_pd", "sliding_seat"];
+    ["reference_impedance", "paper_literal", "own_posture", "yield_brake", "linear_stance", "per_joint_pd", "static_seat"];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {
     EMBEDDED_FILES

@@ -47,9 +47,20 @@ fn disabled_chair_gives_nothing() {
     assert_eq!(chair_force(&c, &at(Vec2::new(-0.4, 0.3), Vec2::new(0.5, -0.5))), Vec2::zeros());
 }
 
+/// The paper's seat (the default): its damper alone horizontally.
+fn paper_chair() -> Chair {
+    assert!(!chair().static_friction, "the default seat is the paper's");
+    chair()
+}
+
+/// The seat with static friction (`chair.static_friction`, the `static_seat` variant).
+fn static_chair() -> Chair {
+    Chair { static_friction: true, ..chair() }
+}
+
 #[test]
 fn spring_damper_and_friction_values() {
-    let c = chair();
+    let c = paper_chair();
     let x = -0.4;
     let mut rng = common::Rng::new(17);
     for _ in 0..500 {
@@ -77,6 +88,44 @@ fn spring_damper_and_friction_values() {
     // Sliding fast on a barely loaded seat: limited by friction.
     let f = chair_force(&c, &at(Vec2::new(x, c.height_m - 1e-4), Vec2::new(3.0, 0.0)));
     assert!((f.x + c.friction_coefficient * f.y).abs() < 1e-12 && f.y > 0.0);
+}
+
+#[test]
+fn static_friction_against_a_hand_calculation() {
+    // F_x = −(c_x + μ F_y / v_t) ẋ, limited to |F_x| ≤ μ F_y (chair.rs).
+    let c = static_chair();
+    let (x, depth) = (-0.4, 0.06);
+    let fy = c.stiffness_npm * depth; // at rest vertically: 600 N
+    let limit = c.friction_coefficient * fy; // 480 N
+    // Creeping at 2 mm/s: (40 + 480 / 0.01) · 0.002 = 96.08 N backwards, by hand.
+    let f = chair_force(&c, &at(Vec2::new(x, c.height_m - depth), Vec2::new(0.002, 0.0)));
+    assert!((f.y - 600.0).abs() < 1e-9);
+    assert!((f.x + (40.0 + 480.0 / 0.01) * 0.002).abs() < 1e-9, "{}", f.x);
+    assert!((f.x + 96.08).abs() < 1e-9, "{}", f.x);
+    // At and above the transition speed the full Coulomb force μ F_y, in either direction.
+    for v in [c.friction_transition_mps, 0.05, 0.5, 3.0] {
+        let f = chair_force(&c, &at(Vec2::new(x, c.height_m - depth), Vec2::new(v, 0.0)));
+        assert_eq!(f.x, -limit, "v {v}");
+        let f = chair_force(&c, &at(Vec2::new(x, c.height_m - depth), Vec2::new(-v, 0.0)));
+        assert_eq!(f.x, limit, "v {v}");
+    }
+    // At rest no horizontal force; an unloaded seat holds nothing.
+    assert_eq!(chair_force(&c, &at(Vec2::new(x, c.height_m - depth), Vec2::zeros())).x, 0.0);
+    let f = chair_force(&c, &at(Vec2::new(x, c.height_m - 1e-3), Vec2::new(0.0, 10.0)));
+    assert_eq!(f, Vec2::zeros());
+    // Far stronger than the paper's damper at the same slide (0.1 m/s): μ F_y against c_x · 0.1.
+    let p = chair_force(&paper_chair(), &at(Vec2::new(x, c.height_m - depth), Vec2::new(0.1, 0.0)));
+    let s = chair_force(&c, &at(Vec2::new(x, c.height_m - depth), Vec2::new(0.1, 0.0)));
+    assert!((p.x + 4.0).abs() < 1e-12 && s.x == -limit);
+    // Switched off, the law is the paper's, bit for bit.
+    let mut rng = common::Rng::new(29);
+    for _ in 0..200 {
+        let k = at(Vec2::new(x, c.height_m - rng.uniform(0.0, 0.1)), Vec2::new(rng.uniform(-2.0, 2.0), rng.uniform(-1.0, 1.0)));
+        let fy = (c.stiffness_npm * (c.height_m - k.hip.y) - c.damping_nspm * k.hip_vel.y).max(0.0);
+        let lim = c.friction_coefficient * fy;
+        let fx = (-c.horizontal_damping_nspm * k.hip_vel.x).max(-lim).min(lim);
+        assert_eq!(chair_force(&paper_chair(), &k), Vec2::new(fx, fy));
+    }
 }
 
 #[test]
@@ -127,4 +176,42 @@ fn chair_torques_are_the_hip_jacobian_transpose() {
     }
     assert!(hits > 100, "too few samples in contact ({hits})");
     assert!(knee_hits > 20, "too few samples with the knee at the chair's front ({knee_hits})");
+}
+
+/// The seated body, silent (no synergy, no postural or stance control), pushed forward at the
+/// hip by 100 N for 1 s — a fifth of the friction limit μ F_y ≈ 480 N: static friction holds it
+/// (a creep of millimetres); on the paper's damper alone only the passive legs hold the hip back.
+#[test]
+fn a_seated_body_pushed_below_the_friction_limit_does_not_slide() {
+    use synstand_core::forward::Engine;
+    use synstand_core::sim::simulate;
+    let slide = |static_friction: bool| {
+        let mut m = Model::default();
+        m.chair.static_friction = static_friction;
+        for k in 1..=m.synergies.len() {
+            m.set_param(&format!("synergy.{k}.amplitude_scale"), 0.0).unwrap();
+        }
+        for (p, v) in [
+            ("postural.enabled", 0.0),
+            ("stance.enabled", 0.0),
+            ("outcome.early_stop", 0.0),
+            ("perturbation.force_x_n", 100.0),
+            ("perturbation.start_s", 0.5),
+            ("perturbation.duration_s", 1.0),
+        ] {
+            m.set_param(p, v).unwrap();
+        }
+        let chain = Chain::new(&m);
+        let tr = simulate(&Engine::new(m), Some(1.5), true).trajectory.unwrap();
+        let hip_x = |i: usize| {
+            let q = Vec4::new(tr.q[4 * i], tr.q[4 * i + 1], tr.q[4 * i + 2], tr.q[4 * i + 3]);
+            chain.joint_positions(&q)[2].x
+        };
+        hip_x(tr.t.len() - 1) - hip_x(500)
+    };
+    let held = slide(true);
+    let slid = slide(false);
+    eprintln!("hip moved {held} m with static friction, {slid} m on the paper's damper");
+    assert!(held.abs() < 0.005, "static friction: the hip moved {held} m");
+    assert!(slid > 0.02 && slid > 10.0 * held.abs(), "the paper's damper: the hip slid only {slid} m");
 }
