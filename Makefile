@@ -71,7 +71,7 @@ bench-rss: setup
 	$(BIN)/maturin develop --release --quiet
 	$(BIN)/python benchmarks/bench_sweep.py
 
-## The calibration rule's time on the default (issue 8's goal ≤ 10 min on 2 cores; engine 0.5 misses it: docs/results.md).
+## The calibration rule's time on the default (issue 8's goal ≤ 10 min on 2 cores; engine 0.6: 8 min 21 s on a 2.6 GHz Xeon, 19 min 51 s on a 2 GHz one: docs/results.md).
 bench-calibrate: setup
 	$(BIN)/python benchmarks/bench_calibrate.py
 
