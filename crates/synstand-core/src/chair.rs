@@ -20,11 +20,7 @@ pub fn chair_force(c: &Chair, k: &Kinematics) -> Vec2 {
     }
     let fy = (c.stiffness_npm * (c.height_m - y) - c.damping_nspm * k.hip_vel.y).max(0.0);
     let limit = c.friction_coefficient * fy;
-    let slope = if c.static_friction {
-        c.horizontal_damping_nspm + limit / c.friction_transition_mps
-    } else {
-        c.horizontal_damping_nspm
-    };
+    let slope = if c.static_friction { c.horizontal_damping_nspm + limit / c.friction_transition_mps } else { c.horizontal_damping_nspm };
     // max/min, not clamp: the same for a finite limit, and no panic when a diverging state makes
     // it NaN (the run is then labelled diverged).
     let fx = (-slope * k.hip_vel.x).max(-limit).min(limit);

@@ -95,8 +95,9 @@ fn static_friction_against_a_hand_calculation() {
     // F_x = −(c_x + μ F_y / v_t) ẋ, limited to |F_x| ≤ μ F_y (chair.rs).
     let c = static_chair();
     let (x, depth) = (-0.4, 0.06);
-    let fy = c.stiffness_npm * depth; // at rest vertically: 600 N
-    let limit = c.friction_coefficient * fy; // 480 N
+    // At rest vertically F_y = 600 N, so μ F_y = 480 N.
+    let fy = c.stiffness_npm * depth;
+    let limit = c.friction_coefficient * fy;
     // Creeping at 2 mm/s: (40 + 480 / 0.01) · 0.002 = 96.08 N backwards, by hand.
     let f = chair_force(&c, &at(Vec2::new(x, c.height_m - depth), Vec2::new(0.002, 0.0)));
     assert!((f.y - 600.0).abs() < 1e-9);
