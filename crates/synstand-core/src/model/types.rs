@@ -171,8 +171,8 @@ pub struct Chair {
     pub seat_x_min_m: f64,
     pub seat_x_max_m: f64,
     /// Static friction of the seat (chair.rs): the horizontal force reaches μ F_y once the hip
-    /// slides at `friction_transition_mps`, so a seated body no longer slides under any load.
-    /// Off: the paper's damper alone (engine ≤ 0.6).
+    /// slides at `friction_transition_mps`, so a load below μ F_y only makes it creep.
+    /// Off (the default): the paper's damper alone; on in the `static_seat` variant.
     #[serde(default)]
     pub static_friction: bool,
     /// v_t of the regularised Coulomb friction: the sliding speed at which it saturates.
