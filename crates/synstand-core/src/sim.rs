@@ -99,19 +99,23 @@ pub fn floor_force(e: &Engine, o: &Outputs) -> Vec2 {
 
 /// The lowest point of the moving body (knee, hip, lumbar, head top; the segments are straight
 /// between them and the ankle is fixed) and whether the lumbar point or the head top is inside
-/// the chair, the block under the seat (the hip has the seat's contact, the knee the front
-/// face's): the test for a body that has fallen onto something the model has no contact for.
+/// the chair, the block under the seat (the hip has the seat's contact down to
+/// `outcome.seat_depth_limit_m` under its surface, the knee the front face's): the test for a
+/// body that has fallen onto, or into, something the model has no contact for.
 pub fn body_clearance(e: &Engine, o: &Outputs) -> (f64, bool) {
     let k = &o.kin;
     let l = &e.chain.length;
     let c = &e.model.chair;
+    let hip_floor = c.height_m - e.model.outcome.seat_depth_limit_m;
     let mut p = e.chain.ankle;
     let (mut lowest, mut in_chair) = (f64::INFINITY, false);
     for a in 0..4 {
         p += Vec2::new(l[a] * k.sin[a], l[a] * k.cos[a]);
         lowest = lowest.min(p.y);
-        // The knee has the chair front's contact (chair.rs), the hip the seat's.
-        in_chair |= c.enabled && a >= 2 && p.x >= c.seat_x_min_m && p.x <= c.seat_x_max_m && p.y < c.height_m;
+        // The knee has the chair front's contact (chair.rs), the hip the seat's while it is on
+        // the seat, not deep inside the block (a hip back in the span from behind).
+        let below = if a == 1 { hip_floor } else { c.height_m };
+        in_chair |= c.enabled && a >= 1 && p.x >= c.seat_x_min_m && p.x <= c.seat_x_max_m && p.y < below;
     }
     (lowest, in_chair)
 }

@@ -174,6 +174,7 @@ impl Model {
         f("outcome.hip_clearance_m", &mut o.hip_clearance_m, "m", 0.0, 1.0);
         f("outcome.collapse_height_m", &mut o.collapse_height_m, "m", 0.0, 3.0);
         f("outcome.runaway_speed_radps", &mut o.runaway_speed_radps, "rad/s", 1.0, 1e4);
+        f("outcome.seat_depth_limit_m", &mut o.seat_depth_limit_m, "m", 0.01, 1.0);
     }
 
     /// Every numeric parameter with value, unit and allowed range, in a fixed order.

@@ -355,10 +355,19 @@ pub struct OutcomeCriteria {
     /// false ends it at success (once the strategy is decided) and leaves `stays_up` unknown.
     #[serde(default = "yes")]
     pub stays_up_needed: bool,
+    /// With `stop_at_body_contact`: the hip deeper than this under the seat's surface, inside
+    /// its span, is inside the chair, not on it (a seated body compresses the seat ≤ 0.09 m; a
+    /// backward fall brings the hip back into the span from behind, 0.30–0.42 m deep).
+    #[serde(default = "default_seat_depth_limit_m")]
+    pub seat_depth_limit_m: f64,
 }
 
 fn yes() -> bool {
     true
+}
+
+fn default_seat_depth_limit_m() -> f64 {
+    0.2
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -216,3 +216,42 @@ fn a_seated_body_pushed_below_the_friction_limit_does_not_slide() {
     assert!(held.abs() < 0.005, "static friction: the hip moved {held} m");
     assert!(slid > 0.02 && slid > 10.0 * held.abs(), "the paper's damper: the hip slid only {slid} m");
 }
+
+/// A backward fall (default model, δ3 = −200 ms) carries the hip behind the seat's back edge
+/// below its height and back into the seat's span from behind, ≈ 0.37 m under its surface: the
+/// hip is then inside the chair, not on it, and the run ends there (`outcome.seat_depth_limit_m`)
+/// instead of the seat's spring pushing it out with kilonewtons.
+#[test]
+fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
+    use synstand_core::forward::Engine;
+    use synstand_core::sim::simulate;
+    let deepest = |limit_m: f64| {
+        let mut m = Model::default();
+        m.set_param("synergy.3.onset_shift_s", -0.2).unwrap();
+        m.set_param("outcome.seat_depth_limit_m", limit_m).unwrap();
+        let (c, chain) = (m.chair, Chain::new(&m));
+        let r = simulate(&Engine::new(m), None, true);
+        let tr = r.trajectory.unwrap();
+        let depth: Vec<f64> = (0..tr.t.len())
+            .map(|i| {
+                let q = Vec4::new(tr.q[4 * i], tr.q[4 * i + 1], tr.q[4 * i + 2], tr.q[4 * i + 3]);
+                let hip = chain.joint_positions(&q)[2];
+                let on_span = hip.x >= c.seat_x_min_m && hip.x <= c.seat_x_max_m;
+                if on_span {
+                    c.height_m - hip.y
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        (r.outcome, depth)
+    };
+    let (stopped, depth) = deepest(0.2);
+    assert_eq!(stopped.label, synstand_core::outcome::Label::FellBackward, "{stopped:?}");
+    let (last, before) = depth.split_last().unwrap();
+    assert!(before.iter().all(|d| *d <= 0.2), "the hip went deeper than 0.2 m before the end");
+    assert!(*last > 0.2, "the run ends on the hip's entry into the chair ({last} m)");
+    // Without the limit the run goes on with the hip deep inside the chair.
+    let (_, depth) = deepest(1.0);
+    assert!(depth.iter().cloned().fold(0.0, f64::max) > 0.3);
+}
