@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -282,3 +283,26 @@ def test_read_scalars_refuses_a_foreign_file(tmp_path):
     bad.write_bytes(b"not a recording")
     with pytest.raises(ValueError, match="not a readable Rerun recording"):
         record.read_scalars(bad)
+
+
+def test_a_file_cut_at_a_message_boundary_is_caught(single, tmp_path):
+    """A recording cut short exactly between two messages still streams in Rerun's reader; only
+    its missing footer tells it is truncated, and `check_rrd` refuses it (a cut one third in
+    landed on such a boundary in ≈ 0.4 % of the files, which made the truncation test flaky)."""
+    data = single[0].read_bytes()
+    record.check_rrd(single[0])  # the whole file, with its footer, passes
+    cut_file = tmp_path / "cut.rrd"
+    for cut in range(len(data) // 3, len(data) // 3 - 50_000, -1):
+        cut_file.write_bytes(data[:cut])
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                reader = RrdReader(cut_file)
+                sum(1 for _ in reader.stream())
+        except Exception:
+            continue
+        break
+    else:
+        pytest.fail("no message boundary within 50 kB below a third of the file")
+    with pytest.raises(ValueError, match="no footer"):
+        record.check_rrd(cut_file)

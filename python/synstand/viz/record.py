@@ -325,9 +325,15 @@ def check_rrd(path: str | Path) -> dict[str, Any]:
             )
         hash_state = "verified"
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # e.g. "no footer": the stream below decides
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             reader = RrdReader(p)
+        # Our writer always closes a file with its footer (manifest); a file cut short exactly at
+        # a message boundary still streams, and only the missing footer tells it is truncated.
+        if any("no footer" in str(w.message) for w in caught):
+            raise ValueError(
+                "no footer: the file ends early (an interrupted write, a partial copy); regenerate it"
+            )
         recs = reader.recordings()
         if not recs:
             raise ValueError("it holds no recording")
