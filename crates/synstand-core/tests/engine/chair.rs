@@ -4,7 +4,9 @@
 use crate::common;
 
 use synstand_core::chair::{chair_force, chair_torques};
+use synstand_core::forward::Engine;
 use synstand_core::model::{Chair, Model};
+use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::{Chain, Kinematics, Vec2, Vec4};
 
 fn chair() -> Chair {
@@ -179,13 +181,16 @@ fn chair_torques_are_the_hip_jacobian_transpose() {
     assert!(knee_hits > 20, "too few samples with the knee at the chair's front ({knee_hits})");
 }
 
+/// The hip joint's position in frame `i` of a recorded run.
+fn hip_at(chain: &Chain, tr: &Trajectory, i: usize) -> Vec2 {
+    chain.joint_positions(&Vec4::from_column_slice(&tr.q[4 * i..4 * i + 4]))[2]
+}
+
 /// The seated body, silent (no synergy, no postural or stance control), pushed forward at the
 /// hip by 100 N for 1 s — a fifth of the friction limit μ F_y ≈ 480 N: static friction holds it
 /// (a creep of millimetres); on the paper's damper alone only the passive legs hold the hip back.
 #[test]
 fn a_seated_body_pushed_below_the_friction_limit_does_not_slide() {
-    use synstand_core::forward::Engine;
-    use synstand_core::sim::simulate;
     let slide = |static_friction: bool| {
         let mut m = Model::default();
         m.chair.static_friction = static_friction;
@@ -204,11 +209,7 @@ fn a_seated_body_pushed_below_the_friction_limit_does_not_slide() {
         }
         let chain = Chain::new(&m);
         let tr = simulate(&Engine::new(m), Some(1.5), true).trajectory.unwrap();
-        let hip_x = |i: usize| {
-            let q = Vec4::new(tr.q[4 * i], tr.q[4 * i + 1], tr.q[4 * i + 2], tr.q[4 * i + 3]);
-            chain.joint_positions(&q)[2].x
-        };
-        hip_x(tr.t.len() - 1) - hip_x(500)
+        hip_at(&chain, &tr, tr.t.len() - 1).x - hip_at(&chain, &tr, 500).x
     };
     let held = slide(true);
     let slid = slide(false);
@@ -223,8 +224,6 @@ fn a_seated_body_pushed_below_the_friction_limit_does_not_slide() {
 /// instead of the seat's spring pushing it out with kilonewtons.
 #[test]
 fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
-    use synstand_core::forward::Engine;
-    use synstand_core::sim::simulate;
     let deepest = |limit_m: f64| {
         let mut m = Model::default();
         m.set_param("synergy.3.onset_shift_s", -0.2).unwrap();
@@ -234,8 +233,7 @@ fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
         let tr = r.trajectory.unwrap();
         let depth: Vec<f64> = (0..tr.t.len())
             .map(|i| {
-                let q = Vec4::new(tr.q[4 * i], tr.q[4 * i + 1], tr.q[4 * i + 2], tr.q[4 * i + 3]);
-                let hip = chain.joint_positions(&q)[2];
+                let hip = hip_at(&chain, &tr, i);
                 let on_span = hip.x >= c.seat_x_min_m && hip.x <= c.seat_x_max_m;
                 if on_span {
                     c.height_m - hip.y
