@@ -208,6 +208,7 @@ def test_simulate_shapes_and_types(model, default_run):
         "force_floor": 2,
         "com": 2,
     }
+    assert tr.cop_x.shape == (t_len,) and tr.torque_foot.shape == (t_len,)
     for name, w in widths.items():
         a = getattr(tr, name)
         assert a.shape == (t_len, w), name
@@ -315,10 +316,33 @@ def test_inverse_dynamics_of_a_simulation_gives_the_applied_torques(model, defau
     tr = default_run.trajectory
     inv = model.inverse_dynamics(tr.q, tr.qd, tr.qdd)
     applied = tr.torque_muscle + tr.torque_postural + tr.torque_impedance + tr.torque_intrinsic
+    applied[:, 0] += tr.torque_foot  # what the foot could not pass on (foot.cop_limit)
     scale = 1.0 + np.abs(applied).max() + np.abs(tr.force_chair).max()
     assert np.abs(inv.torque - applied).max() <= 1e-9 * scale
     np.testing.assert_allclose(inv.force_chair, tr.force_chair, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(inv.force_floor, tr.force_floor, rtol=1e-9, atol=1e-7)
+
+
+@pytest.mark.parametrize("cop_limit", [False, True])
+def test_the_cop_is_the_feet_moment_balance(model, cop_limit):
+    """x_p F_y = −τ_A − h_A F_x + x_f m_f g (foot.rs) from the recorded torques and floor force;
+    with foot.cop_limit it never leaves the foot where the floor pushes, and the limit acts."""
+    m = model.replace({"foot.cop_limit": cop_limit})
+    tr = synstand.simulate(m, duration_s=3.0).trajectory
+    tau_a = (
+        tr.torque_muscle + tr.torque_postural + tr.torque_impedance + tr.torque_intrinsic + tr.torque_resistance
+    )[:, 0] + tr.torque_foot
+    f = tr.force_floor
+    moment = -tau_a - m.ankle_height_m * f[:, 0] + m.get("body.feet_com_x_m") * m.get("body.feet_mass_kg") * 9.81
+    push = f[:, 1] > 0
+    np.testing.assert_allclose(tr.cop_x[push] * f[push, 1], moment[push], rtol=1e-9, atol=1e-6)
+    assert np.isnan(tr.cop_x[~push]).all()
+    heel, toe = m.get("foot.heel_x_m"), m.get("foot.toe_x_m")
+    on_foot = (tr.cop_x[push] >= heel - 1e-9) & (tr.cop_x[push] <= toe + 1e-9)
+    if cop_limit:
+        assert on_foot.all() and (tr.torque_foot != 0).any()
+    else:
+        assert (tr.torque_foot == 0).all()
 
 
 def test_inverse_dynamics_batch_vs_single(model):

@@ -34,6 +34,8 @@ TRAJECTORY_FIELDS = (
     "force_chair",
     "force_floor",
     "com",
+    "cop_x",
+    "torque_foot",
 )
 
 
@@ -58,6 +60,8 @@ class Trajectory:
     force_chair: np.ndarray  # (T, 2) N, on the hip
     force_floor: np.ndarray  # (T, 2) N, ground reaction on the feet
     com: np.ndarray  # (T, 2) m, CoM of the four moving segments
+    cop_x: np.ndarray  # (T,) m, the floor's CoP from the ankle (NaN where the floor pulls)
+    torque_foot: np.ndarray  # (T,) N·m, ankle torque the floor could not react (foot.cop_limit)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -174,7 +178,8 @@ def simulate(
 def trajectory_frame(result: Result) -> "pl.DataFrame":
     """The trajectory as a Polars DataFrame, one row per frame: t, q_<joint>, qd_<joint>,
     qdd_<joint>, reference_q_<joint>, reference_qd_<joint>, synergy_<j>, activation_<muscle>,
-    torque_<kind>_<joint>, force_chair_x/y, force_floor_x/y, com_x/y (SI units, radians)."""
+    torque_<kind>_<joint>, force_chair_x/y, force_floor_x/y, com_x/y, cop_x, torque_foot (SI units,
+    radians)."""
     import polars as pl
 
     tr = result.trajectory
@@ -194,4 +199,5 @@ def trajectory_frame(result: Result) -> "pl.DataFrame":
     for f in ("force_chair", "force_floor", "com"):
         a = getattr(tr, f)
         cols.update({f"{f}_x": a[:, 0], f"{f}_y": a[:, 1]})
+    cols.update({"cop_x": tr.cop_x, "torque_foot": tr.torque_foot})
     return pl.DataFrame({k: np.ascontiguousarray(v, dtype=np.float64) for k, v in cols.items()})

@@ -3,6 +3,7 @@
 //! joint resistance, chair) → acceleration (eq. 1).
 
 use crate::chair::chair_torques;
+use crate::foot::{self, floor_reaction, FootStatics};
 use crate::impedance::impedance_torque;
 use crate::intrinsic::SrsSet;
 use crate::model::{Model, N_MUSCLES};
@@ -41,6 +42,8 @@ pub struct Engine {
     pub stance: Option<StanceDesign>,
     /// The postural PD's coupled gains (None: per joint, `postural.inertia_gains` off).
     pub postural_gains: Option<CoupledGains>,
+    /// The feet's constants for the CoP and its limit (foot.rs).
+    pub foot: FootStatics,
 }
 
 impl Engine {
@@ -50,7 +53,8 @@ impl Engine {
         let srs = SrsSet::new(&model, &muscles.r);
         let stance = StanceDesign::new(&model, &chain, &muscles);
         let postural_gains = CoupledGains::new(&model.postural, &chain);
-        Engine { model, chain, muscles, srs, stance, postural_gains }
+        let foot = FootStatics::new(&model);
+        Engine { model, chain, muscles, srs, stance, postural_gains, foot }
     }
 }
 
@@ -89,6 +93,15 @@ pub struct Outputs {
     pub torque_resistance: Vec4,
     pub torque_chair: Vec4,
     pub force_chair: Vec2,
+    /// The push at the hip (N, horizontal).
+    pub force_push: f64,
+    /// The actuators' ankle joint torque (muscles, control, short-range stiffness, impedance,
+    /// resistance): what the foot must react (foot.rs).
+    pub torque_ankle: f64,
+    /// The part of `torque_ankle` the floor cannot react (`foot.cop_limit`; 0 otherwise).
+    pub torque_foot: f64,
+    /// The floor's reaction on the feet (foot.rs).
+    pub force_floor: Vec2,
     pub qdd: Vec4,
     pub postural_clipped: [bool; 4],
     /// α_j c_j(t − δ_j), one per synergy.
@@ -216,6 +229,16 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
     let tau = tau_mus + post.torque + srs.torque + tau_imp + tau_res + tau_chair + tau_push;
     let (mass, bias) = e.chain.mass_and_bias(&kin);
     let qdd = solve_spd4(&mass, &(tau - bias))?;
+    // The feet stand on the floor (foot.rs): with `foot.cop_limit` the ankle passes on at most
+    // the torque that puts the floor's CoP at the heel or the toe.
+    let tau_ankle = tau_mus[0] + post.torque[0] + srs.torque[0] + tau_imp[0] + tau_res[0];
+    let external = f_chair + Vec2::new(push, 0.0);
+    let (tau_foot, qdd) = if m.foot.cop_limit {
+        let floor = floor_reaction(&e.chain, &kin, &qdd, external, m.body.feet_mass_kg);
+        foot::limit(&e.foot, &e.chain, &kin, &mass, tau_ankle, floor, qdd)
+    } else {
+        (0.0, qdd)
+    };
 
     let mut dx = State::zeros();
     for k in 0..4 {
@@ -244,6 +267,10 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
     out.torque_resistance = tau_res;
     out.torque_chair = tau_chair;
     out.force_chair = f_chair;
+    out.force_push = push;
+    out.torque_ankle = tau_ankle;
+    out.torque_foot = tau_foot;
+    out.force_floor = floor_reaction(&e.chain, &kin, &qdd, external, m.body.feet_mass_kg);
     out.qdd = qdd;
     out.postural_clipped = post.clipped;
     Some(dx)

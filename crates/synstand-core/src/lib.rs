@@ -14,6 +14,7 @@ pub mod chair;
 pub mod error;
 pub(crate) mod fastexp;
 pub(crate) mod fasttrig;
+pub mod foot;
 pub mod forward;
 pub mod impedance;
 pub mod integrator;

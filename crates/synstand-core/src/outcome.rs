@@ -108,6 +108,13 @@ pub struct Sample {
     /// (lowest body point's height, the lumbar point or head top inside the chair).
     pub body_clearance: (f64, bool),
     pub postural_clipped: bool,
+    /// The floor's vertical reaction on the feet (N).
+    pub floor_fy: f64,
+    /// The floor's reaction is not one a foot standing on it gives: it pulls, or its CoP lies
+    /// beyond the heel or the toe (foot.rs).
+    pub cop_off_foot: bool,
+    /// The ankle torque the floor could not react (`foot.cop_limit`), N·m.
+    pub torque_foot: f64,
 }
 
 /// Named scalar metrics (NaN where an event did not happen).
@@ -161,8 +168,13 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     "min_body_height_m",
     "body_down_time_s",
     "tracking_rms_rad",
+    // The feet on the floor (foot.rs).
+    "floor_min_force_y_n",
+    "cop_off_foot_share",
+    "foot_limit_share",
+    "peak_torque_foot_nm",
 ];
-pub const N_METRICS: usize = 48;
+pub const N_METRICS: usize = 52;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 pub const NO_RECOVERY_HOLD_S: f64 = 0.05;
@@ -226,6 +238,10 @@ pub struct Tracker {
     body_down: Option<f64>,
     tracking_sq: f64,
     tracking_time: f64,
+    floor_min_fy: f64,
+    cop_off_foot_time: f64,
+    foot_limit_time: f64,
+    peak_torque_foot: f64,
     stop: StopReason,
     /// Since when the CoM, after an exit before success, has been outside on the exit side,
     /// moving away and down (reset when any of these stops holding).
@@ -270,6 +286,10 @@ impl Tracker {
             body_down: None,
             tracking_sq: 0.0,
             tracking_time: 0.0,
+            floor_min_fy: f64::INFINITY,
+            cop_off_foot_time: 0.0,
+            foot_limit_time: 0.0,
+            peak_torque_foot: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
@@ -360,6 +380,14 @@ impl Tracker {
             }
         }
         self.peak_activation = self.peak_activation.max(s.activation_max);
+        self.floor_min_fy = self.floor_min_fy.min(s.floor_fy);
+        if s.cop_off_foot {
+            self.cop_off_foot_time += dt;
+        }
+        if s.torque_foot != 0.0 {
+            self.foot_limit_time += dt;
+        }
+        self.peak_torque_foot = self.peak_torque_foot.max(s.torque_foot.abs());
         if let Some((ts, _)) = self.success {
             if s.t >= ts + STANCE_SETTLE_S {
                 self.stance_time += dt;
@@ -522,6 +550,11 @@ impl Tracker {
         m[45] = self.min_body_y;
         m[46] = self.body_down.map_or(nan, |t| t);
         m[47] = if self.tracking_time > 0.0 { (self.tracking_sq / self.tracking_time).sqrt() } else { nan };
+        let time_share = |v: f64| if self.dt_sum > 0.0 { v / self.dt_sum } else { 0.0 };
+        m[48] = if self.floor_min_fy.is_finite() { self.floor_min_fy } else { nan };
+        m[49] = time_share(self.cop_off_foot_time);
+        m[50] = time_share(self.foot_limit_time);
+        m[51] = self.peak_torque_foot;
         Outcome {
             label,
             strategy,

@@ -1,5 +1,6 @@
 //! A whole run: initial state → RK4 steps with the delay line → trajectory and outcome.
 
+use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT};
 use crate::integrator::rk4_step;
 use crate::model::{ComBody, Model, N_MUSCLES};
@@ -30,6 +31,10 @@ pub struct Trajectory {
     pub force_chair: Vec<f64>,
     pub force_floor: Vec<f64>,
     pub com: Vec<f64>,
+    /// The floor's CoP relative to the ankle (m; NaN where the floor pulls), foot.rs.
+    pub cop_x: Vec<f64>,
+    /// The ankle torque the floor could not react (`foot.cop_limit`), N·m.
+    pub torque_foot: Vec<f64>,
 }
 
 impl Trajectory {
@@ -40,7 +45,7 @@ impl Trajectory {
         self.t.is_empty()
     }
     /// Every recorded column, in the struct's order (what a fingerprint hashes).
-    pub fn columns(&self) -> [&Vec<f64>; 17] {
+    pub fn columns(&self) -> [&Vec<f64>; 19] {
         [
             &self.t,
             &self.q,
@@ -59,9 +64,11 @@ impl Trajectory {
             &self.force_chair,
             &self.force_floor,
             &self.com,
+            &self.cop_x,
+            &self.torque_foot,
         ]
     }
-    fn push(&mut self, t: f64, x: &State, o: &Outputs, floor: Vec2, com: Vec2) {
+    fn push(&mut self, t: f64, x: &State, o: &Outputs, floor: Vec2, com: Vec2, cop_x: f64) {
         self.t.push(t);
         self.q.extend_from_slice(part(x, 0).as_slice());
         self.qd.extend_from_slice(part(x, 1).as_slice());
@@ -79,6 +86,8 @@ impl Trajectory {
         self.force_chair.extend_from_slice(o.force_chair.as_slice());
         self.force_floor.extend_from_slice(floor.as_slice());
         self.com.extend_from_slice(com.as_slice());
+        self.cop_x.push(cop_x);
+        self.torque_foot.push(o.torque_foot);
     }
 }
 
@@ -89,12 +98,10 @@ pub struct SimResult {
 }
 
 /// Ground reaction on the fixed feet (what a force plate under them reads): the ankle
-/// constraint force (the Lagrange multiplier of docs/model.md §2, from Newton's law for the
-/// chain: F_ankle = Σ m_i p̈_i − F_chair + M g ŷ) plus the feet's weight.
-pub fn floor_force(e: &Engine, o: &Outputs) -> Vec2 {
-    let g = e.model.body.gravity_mps2;
-    let rate = e.chain.momentum_rate(&o.kin, &o.qdd);
-    rate - o.force_chair + Vec2::new(0.0, (e.chain.mass_total_kg + e.model.body.feet_mass_kg) * g)
+/// constraint force (the Lagrange multiplier of docs/model.md §2) plus the feet's weight,
+/// computed with the step's accelerations (`foot::floor_reaction`).
+pub fn floor_force(_e: &Engine, o: &Outputs) -> Vec2 {
+    o.force_floor
 }
 
 /// The lowest point of the moving body (knee, hip, lumbar, head top; the segments are straight
@@ -217,9 +224,12 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
             activation_max: o.activation.max(),
             body_clearance: body_clearance(e, o),
             postural_clipped: o.postural_clipped.iter().any(|c| *c),
+            floor_fy: o.force_floor.y,
+            cop_off_foot: !foot::on_foot(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor),
+            torque_foot: o.torque_foot,
         });
         if let Some(tr) = traj.as_mut() {
-            tr.push(t, x, o, floor_force(e, o), o.kin.com);
+            tr.push(t, x, o, floor_force(e, o), o.kin.com, foot::cop_x(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor));
         }
     };
 

@@ -221,6 +221,18 @@ impl Chain {
         f
     }
 
+    /// The part of `momentum_rate` linear in θ̈ (the rate for θ̈ = `qdd` at zero velocity):
+    /// how the floor's reaction changes with the accelerations (foot.rs).
+    pub fn momentum_rate_linear(&self, k: &Kinematics, qdd: &Vec4) -> Vec2 {
+        let phidd = self.a * qdd;
+        let mut f = Vec2::zeros();
+        for a in 0..4 {
+            f.x += self.s[a] * k.cos[a] * phidd[a];
+            f.y -= self.s[a] * k.sin[a] * phidd[a];
+        }
+        f
+    }
+
     /// Joint and head-top positions (ankle, knee, hip, lumbar, head_top).
     pub fn joint_positions(&self, q: &Vec4) -> [Vec2; 5] {
         let phi = self.a * q;

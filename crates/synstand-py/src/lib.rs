@@ -499,6 +499,8 @@ fn simulate<'py>(
             put("force_chair", &mut tr.force_chair, 2)?;
             put("force_floor", &mut tr.force_floor, 2)?;
             put("com", &mut tr.com, 2)?;
+            d.set_item("cop_x", Array1::from_vec(std::mem::take(&mut tr.cop_x)).into_pyarray(py))?;
+            d.set_item("torque_foot", Array1::from_vec(std::mem::take(&mut tr.torque_foot)).into_pyarray(py))?;
             Some(d)
         }
     };

@@ -9,8 +9,9 @@ x forward, ankle at x = 0:
 - static ``world/floor``, ``world/chair`` (seat at the chair height and its legs),
   ``world/support_area`` (the feet support area of the success criterion) and
   ``world/height_threshold`` (η);
-- ``world/forces/chair`` (at the hip) and ``world/forces/floor`` (at the ankle) Arrows2D, drawn
-  at `FORCE_SCALE_M_PER_N` (1 m per 1000 N);
+- ``world/forces/chair`` (at the hip) and ``world/forces/floor`` (at the floor's centre of
+  pressure, held to `COP_DRAW_MARGIN_M` beyond heel and toe; at the ankle where the floor pulls)
+  Arrows2D, drawn at `FORCE_SCALE_M_PER_N` (1 m per 1000 N);
 - Scalars ``joints/angle/{ankle,knee,hip,trunk}``, ``joints/reference/{…}``,
   ``joints/torque/muscle/{…}``, ``joints/torque/postural/{…}``, ``joints/torque/impedance/{…}``,
   ``joints/torque/intrinsic/{…}``, ``joints/torque/tone/{…}``,
@@ -61,6 +62,9 @@ from synstand.viz.style import (
 
 #: Arrow length per newton of force in the 2-D body view (1 m per 1000 N).
 FORCE_SCALE_M_PER_N = 1.0e-3
+#: A floor CoP beyond the heel or the toe is drawn at most this far beyond them (m): where the floor
+#: barely pushes, the CoP runs off to metres.
+COP_DRAW_MARGIN_M = 0.1
 #: Spacing of the CoM trail samples (the current point is always added).
 TRAIL_STEP_S = 0.01
 
@@ -289,10 +293,19 @@ def log_run(
     )
 
     # ---- forces ----------------------------------------------------------------------------
-    # the chair force at the hip (point 2), the floor reaction at the ankle (point 0)
-    for kind, force, colour_1, at in (
-        ("chair", tr.force_chair, CHAIR_FORCE_COLOUR, 2),
-        ("floor", tr.force_floor, FLOOR_FORCE_COLOUR, 0),
+    # the chair force at the hip (point 2), the floor reaction at its CoP on the floor (a CoP far
+    # off the foot, where the floor barely pushes, is drawn at the margin; a pull at the ankle)
+    cop = np.asarray(tr.cop_x[idx], dtype=np.float64)
+    heel, toe = model.get("foot.heel_x_m"), model.get("foot.toe_x_m")
+    ankle = pts[:, 0, :]
+    cop_point = np.where(
+        np.isfinite(cop)[:, None],
+        np.stack([ankle[:, 0] + np.clip(np.nan_to_num(cop), heel - COP_DRAW_MARGIN_M, toe + COP_DRAW_MARGIN_M), np.zeros(len(cop))], axis=1),
+        ankle,
+    )
+    for kind, force, colour_1, origins in (
+        ("chair", tr.force_chair, CHAIR_FORCE_COLOUR, pts[:, 2, :]),
+        ("floor", tr.force_floor, FLOOR_FORCE_COLOUR, cop_point),
     ):
         f = np.asarray(force[idx], dtype=np.float64)
         rec.log(
@@ -307,7 +320,7 @@ def log_run(
         rec.send_columns(
             f"{w}/forces/{kind}",
             indexes=[times],
-            columns=rr.Arrows2D.columns(vectors=f * FORCE_SCALE_M_PER_N, origins=pts[:, at, :]),
+            columns=rr.Arrows2D.columns(vectors=f * FORCE_SCALE_M_PER_N, origins=origins),
         )
 
     # ---- time series -----------------------------------------------------------------------

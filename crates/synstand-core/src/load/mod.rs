@@ -207,6 +207,7 @@ impl Model {
             muscle_law: mf.muscle_law,
             resistance: mf.resistance,
             chair: mf.chair,
+            foot: mf.foot,
             postural: mf.postural,
             impedance: mf.impedance,
             intrinsic: mf.intrinsic,

@@ -59,6 +59,8 @@ pub(super) struct ModelFile {
     pub(super) muscle_law: MuscleLaw,
     pub(super) resistance: Resistance,
     pub(super) chair: Chair,
+    #[serde(default)]
+    pub(super) foot: Foot,
     pub(super) postural: Postural,
     pub(super) impedance: Impedance,
     #[serde(default)]

@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 14] = [
+pub const SWITCH_PATHS: [&str; 15] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -33,6 +33,7 @@ pub const SWITCH_PATHS: [&str; 14] = [
     "outcome.stays_up_needed",
     "postural.inertia_gains",
     "chair.static_friction",
+    "foot.cop_limit",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -104,6 +105,9 @@ impl Model {
         f("chair.friction_transition_mps", &mut c.friction_transition_mps, "m/s", 1e-4, 1.0);
         f("chair.seat_x_min_m", &mut c.seat_x_min_m, "m", -3.0, 3.0);
         f("chair.seat_x_max_m", &mut c.seat_x_max_m, "m", -3.0, 3.0);
+        let ft = &mut self.foot;
+        f("foot.heel_x_m", &mut ft.heel_x_m, "m", -0.5, 0.0);
+        f("foot.toe_x_m", &mut ft.toe_x_m, "m", 0.0, 0.5);
 
         let p = &mut self.postural;
         f("postural.delay_s", &mut p.delay_s, "s", 0.0, 1.0);
@@ -214,7 +218,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -230,6 +234,7 @@ impl Model {
             (l, &mut self.outcome.stays_up_needed),
             (n, &mut self.postural.inertia_gains),
             (o, &mut self.chair.static_friction),
+            (p, &mut self.foot.cop_limit),
         ]
     }
 

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::foot::Foot;
 pub use crate::intrinsic::Intrinsic;
 pub use crate::perturbation::Perturbation;
 pub use crate::stance::Stance;
@@ -388,6 +389,8 @@ pub struct Model {
     pub muscle_law: MuscleLaw,
     pub resistance: Resistance,
     pub chair: Chair,
+    /// The feet on the floor: heel, toe and the CoP limit of the ankle torque (`foot.rs`).
+    pub foot: Foot,
     pub postural: Postural,
     pub impedance: Impedance,
     /// Short-range stiffness of active muscle (`intrinsic.rs`).

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "7b007bafc07a17af395762669a21000cd6b8fbd71a094d5af3ae8b652cdbaa7e";
+const PINNED: &str = "1ad68261ab44bcf8d6293182cbf2008ba2d7f426b12941ddb230271bf7e4375e";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -14,6 +14,7 @@ mod chair;
 mod elements;
 mod energy;
 mod fingerprint;
+mod foot;
 mod hostile;
 mod integrator;
 mod intrinsic;
