@@ -83,37 +83,55 @@ pub fn on_foot(s: &FootStatics, tau_ankle: f64, f: Vec2) -> bool {
 /// CoP is on the foot), and the accelerations with it.
 ///
 /// `qdd` and `floor` are the accelerations and the floor force for the full ankle torque
-/// `tau_ankle`; `mass` the inertia matrix. A change Δ of the ankle torque changes the
-/// accelerations by Δ·u (u = I⁻¹ e₁) and the floor force by Δ·s (s = the momentum rate of u), so
-/// N and F_y are affine in Δ and the edge condition N(Δ) = edge·F_y(Δ) is one linear equation.
-pub fn limit(s: &FootStatics, chain: &Chain, k: &Kinematics, mass: &Mat4, tau_ankle: f64, floor: Vec2, qdd: Vec4) -> (f64, Vec4) {
+/// `tau_ankle`; `mass` is the inertia matrix and `rhs_free` the right-hand side of eq. (1)
+/// without `tau_ankle` (every other torque minus h + g). An ankle torque τ moves the accelerations
+/// along u = I⁻¹ e₁ and the floor force along s = the momentum rate of u, so with the body's
+/// accelerations `qdd_free` and floor force `F_free` at zero ankle torque, N(τ) = −τ − h_A (F_free,x
+/// + s_x τ) + x_f m_f g and F_y(τ) = F_free,y + s_y τ are affine, and the edge condition
+/// N(τ) = edge · F_y(τ) is one linear equation for the transmitted τ. It is solved from the
+/// zero-ankle-torque state, not as a correction of `tau_ankle`: past the ankle's range the soft
+/// limit's torque grows without bound (10¹⁰ N·m in a forward fall over the toes), and a
+/// difference of it with its own cancellation would keep only its rounding.
+#[allow(clippy::too_many_arguments)]
+pub fn limit(
+    s: &FootStatics,
+    chain: &Chain,
+    k: &Kinematics,
+    mass: &Mat4,
+    rhs_free: &Vec4,
+    tau_ankle: f64,
+    floor: Vec2,
+    external: Vec2,
+    feet_mass_kg: f64,
+    qdd: Vec4,
+) -> (f64, Vec4) {
     let n0 = floor_moment(s, tau_ankle, floor);
     let fy = floor.y.max(0.0);
-    let (lo, hi) = (s.foot.heel_x_m * fy, s.foot.toe_x_m * fy);
-    if n0 >= lo && n0 <= hi {
+    if n0 >= s.foot.heel_x_m * fy && n0 <= s.foot.toe_x_m * fy {
         return (0.0, qdd);
     }
-    let Some(u) = solve_spd4(mass, &Vec4::new(1.0, 0.0, 0.0, 0.0)) else {
+    let (Some(u), Some(qdd_free)) = (solve_spd4(mass, &Vec4::new(1.0, 0.0, 0.0, 0.0)), solve_spd4(mass, rhs_free)) else {
         return (0.0, qdd);
     };
     let sens = chain.momentum_rate_linear(k, &u);
-    // The edge the CoP is held at (heel or toe); zero moment where the floor would pull.
+    let free = floor_reaction(chain, k, &qdd_free, external, feet_mass_kg);
+    // The edge the CoP is held at (heel or toe); no moment where the floor would pull.
     let edge = if floor.y <= 0.0 {
         0.0
-    } else if n0 > hi {
+    } else if n0 > s.foot.toe_x_m * fy {
         s.foot.toe_x_m
     } else {
         s.foot.heel_x_m
     };
-    // N(Δ) = n0 − Δ (1 + h_A s_x);  edge · F_y(Δ) = edge (F_y + Δ s_y).
+    // τ (1 + h_A s_x + edge s_y) = x_f m_f g − h_A F_free,x − edge F_free,y.
     let slope = 1.0 + s.ankle_height_m * sens.x + edge * sens.y;
     if !(slope > 0.0) {
         // Not met for the body's inertias (the slope is ≈ 1: tests/engine/foot.rs); a degenerate
         // state is left to the divergence test rather than divided by zero.
         return (0.0, qdd);
     }
-    let delta = (n0 - edge * floor.y.max(0.0)) / slope;
-    (delta, qdd + u * delta)
+    let tau = (s.weight_moment_nm - s.ankle_height_m * free.x - edge * free.y) / slope;
+    (tau - tau_ankle, qdd_free + u * tau)
 }
 
 impl FootStatics {

@@ -235,7 +235,11 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
     let external = f_chair + Vec2::new(push, 0.0);
     let (tau_foot, qdd) = if m.foot.cop_limit {
         let floor = floor_reaction(&e.chain, &kin, &qdd, external, m.body.feet_mass_kg);
-        foot::limit(&e.foot, &e.chain, &kin, &mass, tau_ankle, floor, qdd)
+        // Eq. (1)'s right-hand side without the ankle's actuator torque (the chair's knee contact
+        // and the push act on the shank directly, not through the foot).
+        let mut rhs_free = tau - bias;
+        rhs_free[0] = tau_chair[0] + tau_push[0] - bias[0];
+        foot::limit(&e.foot, &e.chain, &kin, &mass, &rhs_free, tau_ankle, floor, external, m.body.feet_mass_kg, qdd)
     } else {
         (0.0, qdd)
     };

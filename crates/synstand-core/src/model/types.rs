@@ -426,6 +426,7 @@ impl Model {
             m.set_param(&format!("resistance.damping_nms_per_rad.{j}"), 0.0)?;
         }
         m.set_param("chair.enabled", 0.0)?;
+        m.set_param("foot.cop_limit", 0.0)?; // the chain's base pinned, as eq. (1) has it
         m.set_param("outcome.runaway_speed_radps", 1e4)?;
         m.set_param("intrinsic.enabled", 0.0)?;
         m.set_param("stance.enabled", 0.0)?;

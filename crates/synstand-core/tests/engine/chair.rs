@@ -224,8 +224,10 @@ fn a_seated_body_pushed_below_the_friction_limit_does_not_slide() {
 /// instead of the seat's spring pushing it out with kilonewtons.
 #[test]
 fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
+    // Engine 0.6's default (pinned feet): its δ3 = −200 ms fall carries the hip behind the seat
+    // and back into it from below.
     let deepest = |limit_m: f64| {
-        let mut m = Model::default();
+        let mut m = Model::variant("pinned_feet").unwrap();
         m.set_param("synergy.3.onset_shift_s", -0.2).unwrap();
         m.set_param("outcome.seat_depth_limit_m", limit_m).unwrap();
         let (c, chain) = (m.chair, Chain::new(&m));

@@ -5,7 +5,7 @@ use synstand_core::foot::{cop_x, floor_moment, floor_reaction, limit, on_foot, F
 use synstand_core::forward::Engine;
 use synstand_core::model::Model;
 use synstand_core::sim::simulate;
-use synstand_core::skeletal::{solve_spd4, Chain, Vec2, Vec4};
+use synstand_core::skeletal::{solve_spd4, Chain, Kinematics, Mat4, Vec2, Vec4};
 
 fn statics() -> FootStatics {
     FootStatics::new(&Model::default())
@@ -33,17 +33,20 @@ fn cop_by_hand() {
     assert!(!on_foot(&s, 0.0, Vec2::new(0.0, 0.0)));
 }
 
-/// The floor force and accelerations of the pinned body at (q, θ̇ = 0) under joint torques `tau`.
-fn pinned(
-    chain: &Chain,
-    m: &Model,
-    q: Vec4,
-    tau: Vec4,
-) -> (Vec4, Vec2, synstand_core::skeletal::Mat4, synstand_core::skeletal::Kinematics) {
+/// The pinned body at (q, θ̇ = 0) under joint torques `tau`: its accelerations, floor force,
+/// inertia matrix, kinematics and eq. (1)'s right-hand side without the ankle torque.
+fn pinned(chain: &Chain, m: &Model, q: Vec4, tau: Vec4) -> (Vec4, Vec2, Mat4, Kinematics, Vec4) {
     let k = chain.kinematics(&q, &Vec4::zeros());
     let (mass, bias) = chain.mass_and_bias(&k);
     let qdd = solve_spd4(&mass, &(tau - bias)).unwrap();
-    (qdd, floor_reaction(chain, &k, &qdd, Vec2::zeros(), m.body.feet_mass_kg), mass, k)
+    let mut rhs_free = tau - bias;
+    rhs_free[0] = -bias[0];
+    (qdd, floor_reaction(chain, &k, &qdd, Vec2::zeros(), m.body.feet_mass_kg), mass, k, rhs_free)
+}
+
+fn limited(s: &FootStatics, chain: &Chain, m: &Model, q: Vec4, tau: Vec4) -> (f64, Vec4) {
+    let (qdd, floor, mass, k, rhs_free) = pinned(chain, m, q, tau);
+    limit(s, chain, &k, &mass, &rhs_free, tau[0], floor, Vec2::zeros(), m.body.feet_mass_kg, qdd)
 }
 
 #[test]
@@ -64,12 +67,12 @@ fn the_limit_holds_the_cop_at_the_edge_it_passed() {
         ([0.2, 0.6, 0.6, 0.0], [-30.0, 300.0, 0.0, 0.0]),
     ] {
         let (q, tau) = (Vec4::from(q), Vec4::from(tau));
-        let (qdd, floor, mass, k) = pinned(&chain, &m, q, tau);
+        let (_, floor, _, _, _) = pinned(&chain, &m, q, tau);
         assert!(!on_foot(&s, tau[0], floor), "case {q:?} {tau:?} must start off the foot");
-        let (delta, qdd_lim) = limit(&s, &chain, &k, &mass, tau[0], floor, qdd);
+        let (delta, qdd_lim) = limited(&s, &chain, &m, q, tau);
         assert!(delta != 0.0);
         // The limited accelerations are those of the ankle torque τ_A + Δ ...
-        let (qdd_ref, floor_lim, _, _) = pinned(&chain, &m, q, tau + Vec4::new(delta, 0.0, 0.0, 0.0));
+        let (qdd_ref, floor_lim, _, _, _) = pinned(&chain, &m, q, tau + Vec4::new(delta, 0.0, 0.0, 0.0));
         assert!((qdd_lim - qdd_ref).abs().max() < 1e-9 * (1.0 + qdd_ref.abs().max()), "{qdd_lim:?} vs {qdd_ref:?}");
         // ... whose floor reaction has its CoP at the heel or the toe, or no moment at all where
         // the floor pulls.
@@ -88,6 +91,22 @@ fn the_limit_holds_the_cop_at_the_edge_it_passed() {
 }
 
 #[test]
+fn what_passes_does_not_depend_on_how_far_past_the_edge() {
+    // Past the ankle's range the soft limit's torque grows without bound: a plantarflexor torque
+    // of 300 N·m and one of 10¹² N·m both put the CoP beyond the toe, and the foot passes on the
+    // same torque for both, to the bit (it is solved without the demanded torque).
+    let m = Model::default();
+    let chain = Chain::new(&m);
+    let s = statics();
+    let q = Vec4::new(0.6, 1.6, 1.7, 0.2);
+    let (d1, qdd1) = limited(&s, &chain, &m, q, Vec4::new(-300.0, -200.0, -150.0, -50.0));
+    let (d2, qdd2) = limited(&s, &chain, &m, q, Vec4::new(-1e12, -200.0, -150.0, -50.0));
+    assert_eq!(qdd1, qdd2);
+    // Δ itself carries the demanded torque: τ_A + Δ agrees to its rounding (10¹² ε ≈ 2e-4 N·m).
+    assert!(((-300.0 + d1) - (-1e12 + d2)).abs() <= 4.0 * 1e12 * f64::EPSILON);
+}
+
+#[test]
 fn the_limit_leaves_a_foot_that_stands_alone() {
     // Standing with the CoM in front of the ankle and the ankle holding it: the CoP lies under
     // the CoM, on the foot, and the limit changes no bit.
@@ -97,9 +116,9 @@ fn the_limit_leaves_a_foot_that_stands_alone() {
     let q = Vec4::new(0.05, 0.0, 0.0, 0.0);
     let k = chain.kinematics(&q, &Vec4::zeros());
     let tau = Vec4::new(-m.total_mass_kg() * 9.81 * k.com.x, 0.0, 0.0, 0.0);
-    let (qdd, floor, mass, k) = pinned(&chain, &m, q, tau);
+    let (qdd, floor, _, _, _) = pinned(&chain, &m, q, tau);
     assert!(on_foot(&s, tau[0], floor));
-    let (delta, qdd_lim) = limit(&s, &chain, &k, &mass, tau[0], floor, qdd);
+    let (delta, qdd_lim) = limited(&s, &chain, &m, q, tau);
     assert_eq!(delta, 0.0);
     assert_eq!(qdd_lim, qdd);
 }
@@ -109,7 +128,8 @@ fn the_metrics_follow_the_recorded_floor_force() {
     // floor_min_force_y_n is the recorded floor force's minimum; without the limit nothing is
     // limited, with it the ankle torque is limited some of the time and the CoP is off the foot
     // less often than without it (only where the floor pulls).
-    let m = Model::default();
+    let mut m = Model::default();
+    m.set_param("foot.cop_limit", 0.0).unwrap();
     let r = simulate(&Engine::new(m.clone()), Some(3.0), true);
     let tr = r.trajectory.unwrap();
     let fy_min = tr.force_floor.chunks(2).map(|f| f[1]).fold(f64::INFINITY, f64::min);

@@ -1,6 +1,7 @@
 //! Forward ↔ inverse round trips (issue 2, item 8): on the exact states of a simulation of
 //! the default model, the inverse dynamics returns the actuator torques the forward pass
-//! applied (muscle + postural + impedance) to ≤ 1e-9 relative; and rigid round trips.
+//! applied (muscle + postural + impedance, less what the foot could not pass on) to ≤ 1e-9
+//! relative; and rigid round trips.
 
 use crate::common;
 
@@ -27,8 +28,10 @@ fn check_run(m: Model) -> (usize, f64) {
     let mut chair_rows = 0;
     for i in 0..tr.len() {
         let (q, qd, qdd) = (row4(&tr.q, i), row4(&tr.qd, i), row4(&tr.qdd, i));
-        let applied =
+        let mut applied =
             row4(&tr.torque_muscle, i) + row4(&tr.torque_postural, i) + row4(&tr.torque_impedance, i) + row4(&tr.torque_intrinsic, i);
+        // What the foot could not pass on to the floor (foot.rs) is not applied.
+        applied[0] += tr.torque_foot[i];
         let inv = inverse_dynamics(&e, &q, &qd, &qdd);
         // Scale: the largest generalised force term in play (actuators, chair torques, inertia).
         let k = e.chain.kinematics(&q, &qd);
@@ -116,7 +119,8 @@ fn inverse_matches_the_forward_derivative_on_random_states() {
         let t = rng.uniform(0.0, 3.0);
         derivative(&e, &ctl, t, &x, &mut out).unwrap();
         let inv = inverse_dynamics(&e, &q, &qd, &out.qdd);
-        let applied = out.torque_muscle + out.torque_postural + out.torque_impedance + out.torque_intrinsic;
+        let mut applied = out.torque_muscle + out.torque_postural + out.torque_impedance + out.torque_intrinsic;
+        applied[0] += out.torque_foot;
         let scale = 1.0 + applied.abs().max() + out.torque_chair.abs().max() + out.torque_resistance.abs().max();
         assert!((inv.torque - applied).abs().max() <= 1e-9 * scale, "{:?} vs {applied:?}", inv.torque);
         assert_eq!(inv.force_chair, out.force_chair);
