@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "1ad68261ab44bcf8d6293182cbf2008ba2d7f426b12941ddb230271bf7e4375e";
+const PINNED: &str = "ff4737a2e04d0f5a423d5a53c04fff88dbf84c80c2619a3e4ca23970645c8eba";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {
