@@ -34,6 +34,7 @@
 //! before that the paper's delayed PID acts alone.
 
 use crate::chair::chair_torques;
+use crate::foot::{self, floor_reaction, FootStatics};
 use crate::integrator::rk4_step;
 use crate::inverse::solve_activations;
 use crate::model::{Model, N_MUSCLES};
@@ -91,6 +92,11 @@ pub struct Stance {
     /// Coarse steps make the prediction jump at each recomputation (docs/calibration.md, H7).
     #[serde(default)]
     pub nonlinear_step_steps: f64,
+    /// The nonlinear internal model has the feet of the body it controls: with `foot.cop_limit`
+    /// its ankle passes on only what keeps the floor's CoP on the foot (foot.rs), as the body's
+    /// does; off, the internal model's feet are pinned (engine ≤ 0.7).
+    #[serde(default)]
+    pub foot_in_model: bool,
 }
 
 impl Default for Stance {
@@ -112,6 +118,7 @@ impl Default for Stance {
             nonlinear_step_steps: 0.0,
             engage_delay_s: 0.0,
             handover: false,
+            foot_in_model: false,
         }
     }
 }
@@ -155,9 +162,19 @@ fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: &Vec
     let kin = chain.kinematics(q, qd);
     let tau_mus = muscles.torques(&muscles.forces(q, qd, act));
     let tau_res = -joint_resistance(&m.resistance, q, qd);
-    let (tau_chair, _) = chair_torques(&m.chair, chain, &kin);
+    let (tau_chair, f_chair) = chair_torques(&m.chair, chain, &kin);
     let (mass, bias) = chain.mass_and_bias(&kin);
-    solve_spd4(&mass, &(tau_mus + tau_res + tau_chair + w - bias))
+    let qdd = solve_spd4(&mass, &(tau_mus + tau_res + tau_chair + w - bias))?;
+    if !(m.stance.foot_in_model && m.foot.cop_limit) {
+        return Some(qdd);
+    }
+    // The feet as forward.rs has them (foot.rs; no push: the internal model does not know it).
+    let statics = FootStatics::new(m);
+    let floor = floor_reaction(chain, &kin, &qdd, f_chair, m.body.feet_mass_kg);
+    let tau_ankle = tau_mus[0] + tau_res[0] + w[0];
+    let mut rhs_free = tau_mus + tau_res + tau_chair + w - bias;
+    rhs_free[0] = tau_chair[0] - bias[0];
+    Some(foot::limit(&statics, chain, &kin, &mass, &rhs_free, tau_ankle, floor, f_chair, m.body.feet_mass_kg, qdd).1)
 }
 
 /// e^{M} for a small square matrix by scaling and squaring of its Taylor series.

@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 15] = [
+pub const SWITCH_PATHS: [&str; 16] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -34,6 +34,7 @@ pub const SWITCH_PATHS: [&str; 15] = [
     "postural.inertia_gains",
     "chair.static_friction",
     "foot.cop_limit",
+    "stance.foot_in_model",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -218,7 +219,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -235,6 +236,7 @@ impl Model {
             (n, &mut self.postural.inertia_gains),
             (o, &mut self.chair.static_friction),
             (p, &mut self.foot.cop_limit),
+            (r, &mut self.stance.foot_in_model),
         ]
     }
 
