@@ -7,8 +7,10 @@ What is timed (median wall and CPU time per run, ms, the cases interleaved round
 never asserted: this is not a test):
 - synstand: `synstand.simulate(model, duration_s=3.0, record=...)` on the default model (the
   whole closed loop: 12 muscles, synergies, delayed PID, impedance, chair, outcome), with and
-  without recording the trajectory; and the same call on the passive chain alone (muscles,
-  control, impedance, resistance and chair off) for a like-for-like skeleton comparison.
+  without recording the trajectory; the same without the foot stage (`foot.cop_limit = false`,
+  the same synergies: its cost where both runs do the same work); and the same call on the
+  passive chain alone (muscles, control, impedance, resistance, chair and foot stage off) for a
+  like-for-like skeleton comparison.
 - MuJoCo (PyPI `mujoco`), the MJCF files of benchmarks/mjcf/ (written from the default model by
   `python -m benchmarks.mjcf`, which documents them; tests/tools/test_benchmark_mjcf.py keeps them
   up to date): `skeleton.xml`, the same 4-segment skeleton (hinges, feet fixed at the ankle,
@@ -128,6 +130,7 @@ def main() -> int:
     p_model = passive(model)
     own = synstand.Model.variant("own_posture")
     linear = synstand.Model.variant("linear_stance")
+    no_foot = model.replace({"foot.cop_limit": False})  # the foot stage off, the same synergies
     q0 = np.array([model.get(f"initial.q_rad.{j}") for j in JOINTS])
     n_steps = int(round(DURATION_S / DT_S))
 
@@ -155,6 +158,7 @@ def main() -> int:
     max_dq = check_same_skeleton(model, mujoco, m, d)
 
     outcome = synstand.simulate(model, duration_s=DURATION_S, record=False).outcome
+    no_foot_outcome = synstand.simulate(no_foot, duration_s=DURATION_S, record=False).outcome
     cases = [
         (
             "synstand simulate, default model, record=True",
@@ -171,6 +175,10 @@ def main() -> int:
         (
             "synstand simulate, linear_stance variant (the engine-0.4 default), record=False",
             lambda: synstand.simulate(linear, duration_s=DURATION_S, record=False),
+        ),
+        (
+            "synstand simulate, default model with foot.cop_limit = false, record=False",
+            lambda: synstand.simulate(no_foot, duration_s=DURATION_S, record=False),
         ),
         (
             "synstand simulate, passive skeleton, record=False",
@@ -190,6 +198,13 @@ def main() -> int:
     )
     print(f"CPU: {cpu_model()}")
     print(f"default model outcome: {outcome.label} / {outcome.strategy}")
+    engaged = "stance_engaged_time_s"
+    print(
+        f"stance engaged at {outcome.metrics[engaged]:.3f} s; with foot.cop_limit = false: "
+        f"{no_foot_outcome.label} / {no_foot_outcome.strategy}, engaged at "
+        f"{no_foot_outcome.metrics[engaged]:.3f} s (its path differs, so its ratio is the stage's "
+        "cost only where the two runs do the same work)"
+    )
     print(
         f"MJCF files of {MJCF_DIR}: "
         + (
@@ -229,10 +244,11 @@ def main() -> int:
         peer_ratios[r["case"]] = {"wall": wall, "cpu": cpu}
         print(f"  {r['case']:<{w}}  {wall:6.2f}x wall, {cpu:6.2f}x CPU{goals.get(j, '')}")
     print(f"synstand full 3 s run: {full:.2f} ms wall, {full_cpu:.2f} ms CPU (goal ≤ 3 ms)")
-    own_ms, linear_ms = results[2]["median_ms"], results[3]["median_ms"]
+    own_ms, linear_ms, no_foot_ms = (results[k]["median_ms"] for k in (2, 3, 4))
     print(
         f"stages, same run: default ÷ own_posture {full / own_ms:.2f}x (issue 7: ≤ 2x); "
-        f"default ÷ linear_stance {full / linear_ms:.2f}x (the stance stage's nonlinear internal model)"
+        f"default ÷ linear_stance {full / linear_ms:.2f}x (the stance stage's nonlinear internal model); "
+        f"default ÷ foot.cop_limit off {full / no_foot_ms:.2f}x (the foot stage)"
     )
     if args.json:
         with open(args.json, "w") as f:

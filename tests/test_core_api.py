@@ -329,11 +329,11 @@ def test_the_cop_is_the_feet_moment_balance(model, cop_limit):
     with foot.cop_limit it never leaves the foot where the floor pushes, and the limit acts."""
     m = model.replace({"foot.cop_limit": cop_limit})
     tr = synstand.simulate(m, duration_s=3.0).trajectory
-    tau_a = (
-        tr.torque_muscle + tr.torque_postural + tr.torque_impedance + tr.torque_intrinsic + tr.torque_resistance
-    )[:, 0] + tr.torque_foot
+    joint = tr.torque_muscle + tr.torque_postural + tr.torque_impedance + tr.torque_intrinsic
+    tau_a = (joint + tr.torque_resistance)[:, 0] + tr.torque_foot
     f = tr.force_floor
-    moment = -tau_a - m.ankle_height_m * f[:, 0] + m.get("body.feet_com_x_m") * m.get("body.feet_mass_kg") * 9.81
+    feet_weight_moment = m.get("body.feet_com_x_m") * m.get("body.feet_mass_kg") * 9.81
+    moment = -tau_a - m.ankle_height_m * f[:, 0] + feet_weight_moment
     push = f[:, 1] > 0
     np.testing.assert_allclose(tr.cop_x[push] * f[push, 1], moment[push], rtol=1e-9, atol=1e-6)
     assert np.isnan(tr.cop_x[~push]).all()

@@ -119,6 +119,7 @@ class Model:
             "intrinsic.enabled": False,
             "stance.enabled": False,
             "outcome.stop_at_body_contact": False,
+            "foot.cop_limit": False,  # the chain's base pinned, as eq. (1) has it
         }
         changes.update({f"resistance.damping_nms_per_rad.{j}": 0.0 for j in _core.JOINT_NAMES})
         return self.replace(changes)

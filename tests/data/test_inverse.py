@@ -15,6 +15,7 @@ def run(model):
 def test_inverse_dynamics_recovers_the_forward_simulation_torques(model, run):
     idd = inverse.inverse_dynamics(model, run.q, run.qd, run.qdd)
     applied = run.torque_muscle + run.torque_postural + run.torque_impedance + run.torque_intrinsic
+    applied[:, 0] += run.torque_foot  # what the foot could not pass on (foot.cop_limit)
     assert np.max(np.abs(idd.torque - applied)) <= 1e-6
     assert np.max(np.abs(idd.force_chair - run.force_chair)) <= 1e-6
     assert np.max(np.abs(idd.force_floor - run.force_floor)) <= 1e-6
@@ -37,6 +38,7 @@ def test_activation_optimisation_meets_the_torques_on_feasible_frames(model, run
     q, qd, qdd = run.q[::5], run.qd[::5], run.qdd[::5]
     target = rng.uniform(0, 1, (len(q), 12))
     extra = run.torque_postural[::5] + run.torque_impedance[::5] + run.torque_intrinsic[::5]
+    extra[:, 0] += run.torque_foot[::5]
     sol = inverse.solve_activations(model, q, qd, qdd, target, extra_torque=extra)
     assert sol.activation.min() >= 0.0 and sol.activation.max() <= 1.0
     assert sol.feasible.mean() > 0.9  # the forward run's own muscles met these torques
@@ -65,6 +67,7 @@ def test_tracks_the_emg_when_it_already_meets_the_torques(model, run):
         + run.torque_impedance[200:1200:20]
         + run.torque_intrinsic[200:1200:20]
     )
+    extra[:, 0] += run.torque_foot[200:1200:20]  # what the foot could not pass on
     sol = inverse.solve_activations(model, q, qd, qdd, m_true, measured=np.ones(12, bool), extra_torque=extra)
     assert np.all(sol.feasible)
     assert np.max(np.abs(sol.activation - m_true)) < 1e-6

@@ -274,7 +274,9 @@ def test_sweep_engine_cross_check_and_trapezoid_diagnostic(out):
     assert "Which trapezoid matters" in text
     last = f"S{s['sets']['extracted']['n_synergies']}"
     m = synstand.Model.default().with_synergies(out / "diagnostic" / f"extracted_{last}_sampled.toml")
-    assert sw[last]["d3_0ms"] == synstand.simulate(m, onset_shifts_s={3: 0.0}, record=False).outcome.label
+    # The diagnostic's own horizon (a label decided after it, e.g. an exit at 3.06 s, differs).
+    again = synstand.simulate(m, onset_shifts_s={3: 0.0}, duration_s=metrics.DURATION_S, record=False)
+    assert sw[last]["d3_0ms"] == again.outcome.label
 
 
 def test_model_variant(out, tmp_path):

@@ -86,8 +86,8 @@ pub fn on_foot(s: &FootStatics, tau_ankle: f64, f: Vec2) -> bool {
 /// `tau_ankle`; `mass` is the inertia matrix and `rhs_free` the right-hand side of eq. (1)
 /// without `tau_ankle` (every other torque minus h + g). An ankle torque τ moves the accelerations
 /// along u = I⁻¹ e₁ and the floor force along s = the momentum rate of u, so with the body's
-/// accelerations `qdd_free` and floor force `F_free` at zero ankle torque, N(τ) = −τ − h_A (F_free,x
-/// + s_x τ) + x_f m_f g and F_y(τ) = F_free,y + s_y τ are affine, and the edge condition
+/// accelerations `qdd_free` and floor force `F_free` at zero ankle torque,
+/// N(τ) = −τ − h_A (F_free,x + s_x τ) + x_f m_f g and F_y(τ) = F_free,y + s_y τ are affine, and the edge condition
 /// N(τ) = edge · F_y(τ) is one linear equation for the transmitted τ. It is solved from the
 /// zero-ankle-torque state, not as a correction of `tau_ankle`: past the ankle's range the soft
 /// limit's torque grows without bound (10¹⁰ N·m in a forward fall over the toes), and a

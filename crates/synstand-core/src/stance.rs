@@ -158,7 +158,8 @@ pub struct StanceDesign {
 /// (≈ 0.01 rad at the ankle), far inside a sway, so an internal model that counted on it
 /// mispredicts as soon as it yields (measured: stance alone then falls at 0.7 s; without it in
 /// the model, stays up 10 s). What it adds reaches the controller through the measurement.
-fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: &Vec4, qd: &Vec4, w: &Vec4) -> Option<Vec4> {
+/// With `stance.foot_in_model` (and `foot.cop_limit`) the feet are the body's (foot.rs).
+pub fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: &Vec4, qd: &Vec4, w: &Vec4) -> Option<Vec4> {
     let kin = chain.kinematics(q, qd);
     let tau_mus = muscles.torques(&muscles.forces(q, qd, act));
     let tau_res = -joint_resistance(&m.resistance, q, qd);

@@ -297,10 +297,11 @@ def log_run(
     # off the foot, where the floor barely pushes, is drawn at the margin; a pull at the ankle)
     cop = np.asarray(tr.cop_x[idx], dtype=np.float64)
     heel, toe = model.get("foot.heel_x_m"), model.get("foot.toe_x_m")
+    lo, hi = heel - COP_DRAW_MARGIN_M, toe + COP_DRAW_MARGIN_M
     ankle = pts[:, 0, :]
     cop_point = np.where(
         np.isfinite(cop)[:, None],
-        np.stack([ankle[:, 0] + np.clip(np.nan_to_num(cop), heel - COP_DRAW_MARGIN_M, toe + COP_DRAW_MARGIN_M), np.zeros(len(cop))], axis=1),
+        np.stack([ankle[:, 0] + np.clip(np.nan_to_num(cop), lo, hi), np.zeros(len(cop))], axis=1),
         ankle,
     )
     for kind, force, colour_1, origins in (

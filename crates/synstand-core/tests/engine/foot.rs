@@ -4,8 +4,11 @@
 use synstand_core::foot::{cop_x, floor_moment, floor_reaction, limit, on_foot, FootStatics};
 use synstand_core::forward::Engine;
 use synstand_core::model::Model;
+use synstand_core::muscle::Vec12;
+use synstand_core::passive::joint_resistance;
 use synstand_core::sim::simulate;
 use synstand_core::skeletal::{solve_spd4, Chain, Kinematics, Mat4, Vec2, Vec4};
+use synstand_core::stance::plant_qdd;
 
 fn statics() -> FootStatics {
     FootStatics::new(&Model::default())
@@ -152,4 +155,43 @@ fn heel_behind_and_toe_in_front_of_the_ankle() {
         let err = m.set_param(key, v).unwrap_err().to_string();
         assert!(err.contains(key), "{err}");
     }
+}
+
+/// The stance stage's internal model (`stance::plant_qdd`) has the body's feet with
+/// `stance.foot_in_model`: where the limit acts its accelerations are the limited body's, and
+/// without the switch they are the pinned body's.
+#[test]
+fn the_internal_model_has_the_bodys_feet() {
+    let mut m = Model::default();
+    m.set_param("chair.enabled", 0.0).unwrap(); // the body's torques alone, as `limited` has them
+    let e = Engine::new(m.clone());
+    let s = statics();
+    let act = Vec12::zeros();
+    let mut acted = 0;
+    for (q, w) in [
+        ([0.0, 0.0, 0.0, 0.0], [-300.0, 0.0, 0.0, 0.0]),
+        ([0.05, 0.1, 0.1, 0.0], [250.0, 20.0, -10.0, 5.0]),
+        ([0.1, 0.2, 0.3, 0.1], [10.0, 0.0, 0.0, 0.0]),
+    ] {
+        let (q, w) = (Vec4::from(q), Vec4::from(w));
+        let qd = Vec4::zeros();
+        // plant_qdd's joint torques, summed in its order: muscles (passive at a = 0), resistance,
+        // the chair (off: zero), then w.
+        let tau_mus = e.muscles.torques(&e.muscles.forces(&q, &qd, &act));
+        let tau = tau_mus + (-joint_resistance(&m.resistance, &q, &qd)) + w;
+        let (tau_foot, qdd_limited) = limited(&s, &e.chain, &m, q, tau);
+        let (qdd_pinned, ..) = pinned(&e.chain, &m, q, tau);
+        let mut with_foot = m.clone();
+        with_foot.set_param("stance.foot_in_model", 1.0).unwrap();
+        let got_foot = plant_qdd(&with_foot, &e.chain, &e.muscles, &act, &q, &qd, &w).unwrap();
+        let got_pinned = plant_qdd(&m, &e.chain, &e.muscles, &act, &q, &qd, &w).unwrap();
+        let close = |a: Vec4, b: Vec4| (a - b).abs().max() <= 1e-9 * (1.0 + b.abs().max());
+        assert!(close(got_foot, qdd_limited), "{got_foot} vs {qdd_limited}");
+        assert!(close(got_pinned, qdd_pinned), "{got_pinned} vs {qdd_pinned}");
+        if tau_foot != 0.0 {
+            acted += 1;
+            assert!(!close(got_foot, qdd_pinned), "the limit acted ({tau_foot} N·m) but changed nothing");
+        }
+    }
+    assert!(acted >= 2, "the cases should take the CoP off the foot");
 }
