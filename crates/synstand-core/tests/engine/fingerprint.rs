@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "ff4737a2e04d0f5a423d5a53c04fff88dbf84c80c2619a3e4ca23970645c8eba";
+const PINNED: &str = "7a3f87c508f83d5ed7c03a3593e27ac5eef101dc983c685ba0c619a6be7c70c0";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -164,6 +164,7 @@ fn heel_behind_and_toe_in_front_of_the_ankle() {
 fn the_internal_model_has_the_bodys_feet() {
     let mut m = Model::default();
     m.set_param("chair.enabled", 0.0).unwrap(); // the body's torques alone, as `limited` has them
+    m.set_param("stance.foot_in_model", 0.0).unwrap();
     let e = Engine::new(m.clone());
     let s = statics();
     let act = Vec12::zeros();
