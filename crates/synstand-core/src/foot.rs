@@ -80,10 +80,10 @@ pub fn on_foot(s: &FootStatics, tau_ankle: f64, f: Vec2) -> bool {
 }
 
 /// The ankle torque the floor cannot react (N·m, added to the ankle's joint torque; 0 while the
-/// CoP is on the foot), and the accelerations with it.
+/// CoP is on the foot), and the accelerations and the floor force (`floor_reaction`) with it.
 ///
-/// `qdd` and `floor` are the accelerations and the floor force for the full ankle torque
-/// `tau_ankle`; `mass` is the inertia matrix and `rhs_free` the right-hand side of eq. (1)
+/// `qdd` are the accelerations for the full ankle torque `tau_ankle`, `external` the other forces
+/// on the body (chair, push); `mass` is the inertia matrix and `rhs_free` the right-hand side of eq. (1)
 /// without `tau_ankle` (every other torque minus h + g). An ankle torque τ moves the accelerations
 /// along u = I⁻¹ e₁ and the floor force along s = the momentum rate of u, so with the body's
 /// accelerations `qdd_free` and floor force `F_free` at zero ankle torque,
@@ -100,18 +100,18 @@ pub fn limit(
     mass: &Mat4,
     rhs_free: &Vec4,
     tau_ankle: f64,
-    floor: Vec2,
     external: Vec2,
     feet_mass_kg: f64,
     qdd: Vec4,
-) -> (f64, Vec4) {
+) -> (f64, Vec4, Vec2) {
+    let floor = floor_reaction(chain, k, &qdd, external, feet_mass_kg);
     let n0 = floor_moment(s, tau_ankle, floor);
     let fy = floor.y.max(0.0);
     if n0 >= s.foot.heel_x_m * fy && n0 <= s.foot.toe_x_m * fy {
-        return (0.0, qdd);
+        return (0.0, qdd, floor);
     }
     let (Some(u), Some(qdd_free)) = (solve_spd4(mass, &Vec4::new(1.0, 0.0, 0.0, 0.0)), solve_spd4(mass, rhs_free)) else {
-        return (0.0, qdd);
+        return (0.0, qdd, floor);
     };
     let sens = chain.momentum_rate_linear(k, &u);
     let free = floor_reaction(chain, k, &qdd_free, external, feet_mass_kg);
@@ -128,10 +128,11 @@ pub fn limit(
     if !(slope > 0.0) {
         // Not met for the body's inertias (the slope is ≈ 1: tests/engine/foot.rs); a degenerate
         // state is left to the divergence test rather than divided by zero.
-        return (0.0, qdd);
+        return (0.0, qdd, floor);
     }
     let tau = (s.weight_moment_nm - s.ankle_height_m * free.x - edge * free.y) / slope;
-    (tau - tau_ankle, qdd_free + u * tau)
+    let qdd = qdd_free + u * tau;
+    (tau - tau_ankle, qdd, floor_reaction(chain, k, &qdd, external, feet_mass_kg))
 }
 
 impl FootStatics {

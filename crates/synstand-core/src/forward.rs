@@ -233,15 +233,17 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
     // the torque that puts the floor's CoP at the heel or the toe.
     let tau_ankle = tau_mus[0] + post.torque[0] + srs.torque[0] + tau_imp[0] + tau_res[0];
     let external = f_chair + Vec2::new(push, 0.0);
-    let (tau_foot, qdd) = if m.foot.cop_limit {
-        let floor = floor_reaction(&e.chain, &kin, &qdd, external, m.body.feet_mass_kg);
+    // The limit needs the floor's reaction, so it returns it; without it the reaction is an output
+    // only, computed below when the outputs are filled.
+    let (tau_foot, qdd, floor) = if m.foot.cop_limit {
         // Eq. (1)'s right-hand side without the ankle's actuator torque (the chair's knee contact
         // and the push act on the shank directly, not through the foot).
         let mut rhs_free = tau - bias;
         rhs_free[0] = tau_chair[0] + tau_push[0] - bias[0];
-        foot::limit(&e.foot, &e.chain, &kin, &mass, &rhs_free, tau_ankle, floor, external, m.body.feet_mass_kg, qdd)
+        let (tau_foot, qdd, floor) = foot::limit(&e.foot, &e.chain, &kin, &mass, &rhs_free, tau_ankle, external, m.body.feet_mass_kg, qdd);
+        (tau_foot, qdd, Some(floor))
     } else {
-        (0.0, qdd)
+        (0.0, qdd, None)
     };
 
     let mut dx = State::zeros();
@@ -274,7 +276,7 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
     out.force_push = push;
     out.torque_ankle = tau_ankle;
     out.torque_foot = tau_foot;
-    out.force_floor = floor_reaction(&e.chain, &kin, &qdd, external, m.body.feet_mass_kg);
+    out.force_floor = floor.unwrap_or_else(|| floor_reaction(&e.chain, &kin, &qdd, external, m.body.feet_mass_kg));
     out.qdd = qdd;
     out.postural_clipped = post.clipped;
     Some(dx)

@@ -34,7 +34,7 @@
 //! before that the paper's delayed PID acts alone.
 
 use crate::chair::chair_torques;
-use crate::foot::{self, floor_reaction, FootStatics};
+use crate::foot::{self, FootStatics};
 use crate::integrator::rk4_step;
 use crate::inverse::solve_activations;
 use crate::model::{Model, N_MUSCLES};
@@ -171,11 +171,10 @@ pub fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: 
     }
     // The feet as forward.rs has them (foot.rs; no push: the internal model does not know it).
     let statics = FootStatics::new(m);
-    let floor = floor_reaction(chain, &kin, &qdd, f_chair, m.body.feet_mass_kg);
     let tau_ankle = tau_mus[0] + tau_res[0] + w[0];
     let mut rhs_free = tau_mus + tau_res + tau_chair + w - bias;
     rhs_free[0] = tau_chair[0] - bias[0];
-    Some(foot::limit(&statics, chain, &kin, &mass, &rhs_free, tau_ankle, floor, f_chair, m.body.feet_mass_kg, qdd).1)
+    Some(foot::limit(&statics, chain, &kin, &mass, &rhs_free, tau_ankle, f_chair, m.body.feet_mass_kg, qdd).1)
 }
 
 /// e^{M} for a small square matrix by scaling and squaring of its Taylor series.

@@ -48,8 +48,9 @@ fn pinned(chain: &Chain, m: &Model, q: Vec4, tau: Vec4) -> (Vec4, Vec2, Mat4, Ki
 }
 
 fn limited(s: &FootStatics, chain: &Chain, m: &Model, q: Vec4, tau: Vec4) -> (f64, Vec4) {
-    let (qdd, floor, mass, k, rhs_free) = pinned(chain, m, q, tau);
-    limit(s, chain, &k, &mass, &rhs_free, tau[0], floor, Vec2::zeros(), m.body.feet_mass_kg, qdd)
+    let (qdd, _, mass, k, rhs_free) = pinned(chain, m, q, tau);
+    let (tau_foot, qdd, _) = limit(s, chain, &k, &mass, &rhs_free, tau[0], Vec2::zeros(), m.body.feet_mass_kg, qdd);
+    (tau_foot, qdd)
 }
 
 #[test]
