@@ -93,6 +93,7 @@ pub fn on_foot(s: &FootStatics, tau_ankle: f64, f: Vec2) -> bool {
 /// limit's torque grows without bound (10¹⁰ N·m in a forward fall over the toes), and a
 /// difference of it with its own cancellation would keep only its rounding.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn limit(
     s: &FootStatics,
     chain: &Chain,

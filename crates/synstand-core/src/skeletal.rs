@@ -210,6 +210,7 @@ impl Chain {
     }
 
     /// Σ m_i p̈_i: the total force on the chain (for the floor reaction at the ankle).
+    #[inline(always)]
     pub fn momentum_rate(&self, k: &Kinematics, qdd: &Vec4) -> Vec2 {
         let phidd = self.a * qdd;
         let mut f = Vec2::zeros();

@@ -159,6 +159,7 @@ pub struct StanceDesign {
 /// mispredicts as soon as it yields (measured: stance alone then falls at 0.7 s; without it in
 /// the model, stays up 10 s). What it adds reaches the controller through the measurement.
 /// With `stance.foot_in_model` (and `foot.cop_limit`) the feet are the body's (foot.rs).
+#[inline(always)]
 pub fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: &Vec4, qd: &Vec4, w: &Vec4) -> Option<Vec4> {
     let kin = chain.kinematics(q, qd);
     let tau_mus = muscles.torques(&muscles.forces(q, qd, act));
@@ -428,6 +429,7 @@ impl StanceMemory {
     /// x̂_n by the nonlinear internal model: from the measured x_{n−L}, RK4 steps of k·h with the
     /// copied postural torques and activations held over each (the short-range stiffness and a
     /// push are not in the model, as in the linear design).
+    #[inline(always)]
     pub fn predict_nonlinear(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet) -> Option<Vec8> {
         let cap = self.states.len();
         let n = self.len - 1;
