@@ -173,8 +173,10 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     "cop_off_foot_share",
     "foot_limit_share",
     "peak_torque_foot_nm",
+    // The rise's speed (docs/calibration.md H17).
+    "rise_peak_joint_speed_radps",
 ];
-pub const N_METRICS: usize = 52;
+pub const N_METRICS: usize = 53;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 pub const NO_RECOVERY_HOLD_S: f64 = 0.05;
@@ -242,6 +244,8 @@ pub struct Tracker {
     cop_off_foot_time: f64,
     foot_limit_time: f64,
     peak_torque_foot: f64,
+    /// max_j |θ̇_j| from t = 0 to `STANCE_SETTLE_S` after success (the whole run without one).
+    rise_peak_speed: f64,
     stop: StopReason,
     /// Since when the CoM, after an exit before success, has been outside on the exit side,
     /// moving away and down (reset when any of these stops holding).
@@ -290,6 +294,7 @@ impl Tracker {
             cop_off_foot_time: 0.0,
             foot_limit_time: 0.0,
             peak_torque_foot: 0.0,
+            rise_peak_speed: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
@@ -388,6 +393,10 @@ impl Tracker {
             self.foot_limit_time += dt;
         }
         self.peak_torque_foot = self.peak_torque_foot.max(s.torque_foot.abs());
+        if self.success.is_none_or(|(ts, _)| s.t < ts + STANCE_SETTLE_S) {
+            // The rise and its settling: the speed of a kick at its end counts too.
+            self.rise_peak_speed = s.qd.iter().fold(self.rise_peak_speed, |a, v| a.max(v.abs()));
+        }
         if let Some((ts, _)) = self.success {
             if s.t >= ts + STANCE_SETTLE_S {
                 self.stance_time += dt;
@@ -555,6 +564,7 @@ impl Tracker {
         m[49] = time_share(self.cop_off_foot_time);
         m[50] = time_share(self.foot_limit_time);
         m[51] = self.peak_torque_foot;
+        m[52] = self.rise_peak_speed;
         Outcome {
             label,
             strategy,

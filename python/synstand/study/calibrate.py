@@ -8,7 +8,7 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   synergy a shift of its whole trapezoid (s), log-scales of its rise, plateau and fall durations
   and of its amplitude, and a log-scale of every weight above 0.05.
 - **Objective** (minimised): effort Σ∫a² dt + tracking of the reference motion (the subject's
-  measured kinematics, RMS rad) + distance to the start set (½‖x‖² in gene units), with
+  measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + distance to the start set (½‖x‖² in gene units), with
   penalties for not standing up and for not staying up to the model's horizon, over an ensemble
   of bodies (the nominal, +5 % trunk and thigh mass, −5 % strength, +2 cm chair) so the optimum is
   not a knife edge, and for falling after a push of ±60 N for 0.1 s at 5 s or of ±100 N for 0.1 s
@@ -60,6 +60,11 @@ class Settings:
     gene_bound: float = 3.0
     seed: int = 0
     tracking_weight_per_rad: float = 100.0
+    #: The rise's peak joint speed above this bound costs `joint_speed_weight_per_radps` per rad/s
+    #: (docs/calibration.md H17: the RMS tracking term let the rise end in a 13 rad/s kick; the
+    #: reference motion peaks at 2.7 rad/s). Weight 0 = the rule before H17.
+    joint_speed_bound_radps: float = 4.0
+    joint_speed_weight_per_radps: float = 5.0
     distance_weight: float = 0.5
     push_force_n: float = 60.0
     push_start_s: float = 5.0
@@ -182,6 +187,8 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             c += _metric(r, i, "muscle_effort_s")
             track = _metric(r, i, "tracking_rms_rad")
             c += s.tracking_weight_per_rad * (track if math.isfinite(track) else 1.0)
+            speed = _metric(r, i, "rise_peak_joint_speed_radps")
+            c += s.joint_speed_weight_per_radps * max(0.0, speed - s.joint_speed_bound_radps)
             c += 50.0 * max(0.0, _metric(r, i, "peak_activation") - 0.8)
             for j, per_kg in _TORQUE_BOUND_NM_PER_KG.items():
                 c += 0.2 * max(0.0, _metric(r, i, f"peak_torque_muscle_{j}_nm") - per_kg * mass)
@@ -307,7 +314,7 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
         "model": model.name,
         "rule": {
             "search": "CMA-ES (cma), genes bounded, from the start set",
-            "objective": "effort + tracking of the reference motion + distance to the start set + "
+            "objective": "effort + tracking of the reference motion and its speed + distance to the start set + "
             "penalties (stand, stay up, ensemble of bodies, ±push, issue 7's physiological bounds)",
             "blind_to_the_onset_experiment": True,
         },
