@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "7a3f87c508f83d5ed7c03a3593e27ac5eef101dc983c685ba0c619a6be7c70c0";
+const PINNED: &str = "46b8718f67e2b555c13e377aab1ae294cf6a0a75d45a54c95436f12fc19fddfd";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

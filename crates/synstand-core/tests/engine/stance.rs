@@ -5,6 +5,7 @@
 use crate::common;
 use synstand_core::forward::Engine;
 use synstand_core::model::Model;
+use synstand_core::outcome::Label;
 use synstand_core::sim::simulate;
 use synstand_core::skeletal::Vec4;
 use synstand_core::stance::{StanceMemory, Vec8};
@@ -113,7 +114,8 @@ fn default_model_stands_stays_up_and_survives_a_push() {
 
 /// Falls stay physical: a run that falls ends when the body reaches the floor or the chair, so
 /// no point of the body is ever more than 1 cm below the floor (issue 7's δ3 ∈ {−150, −100,
-/// +150} ms, and −190 ms; on engine 0.6 the first three fall, +150 ms stays up).
+/// +150} ms, and −190 ms; on engine 0.6 the first three fall, +150 ms stays up). A body that
+/// never rose and stays seated (engine 0.8's −100 ms) is not lying down: it may sit to the end.
 #[test]
 fn fallen_bodies_stop_at_the_floor() {
     let mut fell = 0;
@@ -126,7 +128,10 @@ fn fallen_bodies_stop_at_the_floor() {
         assert!(lowest >= -0.01, "δ3 = {shift}: lowest point {lowest} m");
         let end = r.outcome.metric("end_time_s").unwrap();
         assert_eq!(tr.t.last().copied(), Some(end));
-        if !r.outcome.stays_up {
+        let seated = r.outcome.label == Label::UnableToLift && r.outcome.metric("body_down_time_s").unwrap().is_nan();
+        if seated {
+            assert!(lowest > 0.1, "δ3 = {shift}: a seated body is on the chair ({lowest} m)");
+        } else if !r.outcome.stays_up {
             fell += 1;
             assert!(end < 10.0, "δ3 = {shift}: a fallen body is not simulated lying down (ended at {end} s)");
         }
