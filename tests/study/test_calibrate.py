@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import synstand
+from synstand import _core
 from synstand.study import calibrate as rule
 
 pytestmark = pytest.mark.slow
@@ -92,3 +93,22 @@ def test_success_pushes_are_a_pair_of_opposite_forces_or_none() -> None:
     """The runs a candidate gets beyond `scenarios` (what bench_calibrate counts)."""
     assert rule.success_pushes(rule.Settings(success_push_force_n=100.0)) == (100.0, -100.0)
     assert rule.success_pushes(rule.Settings(success_push_force_n=0.0)) == ()
+
+
+def test_the_rise_peak_joint_speed_costs_its_excess_over_the_bound(model: synstand.Model) -> None:
+    """H17's term: weight × (the nominal run's peak joint speed − bound)⁺, nothing below the bound."""
+    names = list(synstand.METRIC_NAMES)
+    stood_up = list(_core.LABEL_NAMES).index("stood_up")
+
+    def cost(speed_radps: float) -> float:
+        metrics = np.zeros((1, len(names)))
+        metrics[0, names.index("rise_peak_joint_speed_radps")] = speed_radps
+        metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
+        run = {"label": [stood_up], "stays_up": [True], "metrics": metrics}
+        return rule.cost_of([run], 0, 1, model, rule.Settings())
+
+    s = rule.Settings()
+    assert cost(s.joint_speed_bound_radps - 1.0) == cost(0.0)
+    assert cost(s.joint_speed_bound_radps + 6.0) - cost(0.0) == pytest.approx(
+        6.0 * s.joint_speed_weight_per_radps
+    )

@@ -8,14 +8,15 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   synergy a shift of its whole trapezoid (s), log-scales of its rise, plateau and fall durations
   and of its amplitude, and a log-scale of every weight above 0.05.
 - **Objective** (minimised): effort Σ∫a² dt + tracking of the reference motion (the subject's
-  measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + distance to the start set (½‖x‖² in gene units), with
-  penalties for not standing up and for not staying up to the model's horizon, over an ensemble
-  of bodies (the nominal, +5 % trunk and thigh mass, −5 % strength, +2 cm chair) so the optimum is
-  not a knife edge, and for falling after a push of ±60 N for 0.1 s at 5 s or of ±100 N for 0.1 s
-  at the nominal run's own success (the stance stage's catch); and penalties on the
-  nominal run outside issue 7's physiological bounds (peak activation > 0.8, peak muscle torque
-  above 1.0 / 1.5 / 1.5 N·m/kg per leg at ankle / knee / hip, a rise feedback share > 0.3 at a
-  joint, the delay-free element dissipating > 20 % of the muscles' positive work).
+  measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + distance to the
+  start set (½‖x‖² in gene units), with penalties for not standing up and for not staying up to
+  the model's horizon, over an ensemble of bodies (the nominal, +5 % trunk and thigh mass, −5 %
+  strength, +2 cm chair) so the optimum is not a knife edge, and for falling after a push of ±60 N
+  for 0.1 s at 5 s or of ±100 N for 0.1 s at the nominal run's own success (the stance stage's
+  catch); and penalties on the nominal run outside issue 7's physiological bounds (peak activation
+  > 0.8, peak muscle torque above 1.0 / 1.5 / 1.5 N·m/kg per leg at ankle / knee / hip, a rise
+  feedback share > 0.3 at a joint, the delay-free element dissipating > 20 % of the muscles'
+  positive work).
 - **Search**: CMA-ES (the `cma` package; Hansen 2016) from the start set, σ₀ = 0.05 gene units
   (the standing set around the start is thin: docs/calibration.md H9), genes bounded to ±3, a
   fixed population, the start set's own cost as the first best; each generation's candidates ×
@@ -314,8 +315,9 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
         "model": model.name,
         "rule": {
             "search": "CMA-ES (cma), genes bounded, from the start set",
-            "objective": "effort + tracking of the reference motion and its speed + distance to the start set + "
-            "penalties (stand, stay up, ensemble of bodies, ±push, issue 7's physiological bounds)",
+            "objective": "effort + tracking of the reference motion and its speed + distance to the "
+            "start set + penalties (stand, stay up, ensemble of bodies, ±push, "
+            "issue 7's physiological bounds)",
             "blind_to_the_onset_experiment": True,
         },
         "settings": settings_table,

@@ -302,3 +302,27 @@ impl SuccessTime for Outcome {
         self.metric("success_time_s").filter(|v| !v.is_nan())
     }
 }
+
+/// `rise_peak_joint_speed_radps` (docs/calibration.md H17) is max_j |θ̇_j| over the recorded
+/// trajectory from t = 0 to `STANCE_SETTLE_S` after success, and the whole run without success:
+/// checked on a run that stands (the nominal) and on one that never lifts (δ3 = −100 ms).
+#[test]
+fn rise_peak_joint_speed_is_the_largest_joint_speed_of_the_rise() {
+    for shift in [0.0, -0.1] {
+        let mut m = Model::default();
+        m.set_param("synergy.3.onset_shift_s", shift).unwrap();
+        let r = simulate(&Engine::new(m), None, true);
+        let tr = r.trajectory.unwrap();
+        let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
+        let by_hand = tr
+            .t
+            .iter()
+            .enumerate()
+            .filter(|(_, &t)| t < until)
+            .flat_map(|(i, _)| tr.qd[4 * i..4 * i + 4].iter().map(|v| v.abs()))
+            .fold(0.0, f64::max);
+        let speed = metric(&r.outcome, "rise_peak_joint_speed_radps");
+        assert_eq!(speed, by_hand, "δ3 = {shift}");
+        assert!(speed > 0.5, "δ3 = {shift}: the body moves ({speed} rad/s)");
+    }
+}
