@@ -56,13 +56,13 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
 
 
 def test_recovering_run_is_not_stopped() -> None:
-    """A run that leaves the support area and still stands up: point 205 of onset_d1_d3 (δ1 =
-    −190 ms, δ3 = +15 ms), which leaves the feet at 1.62 s, succeeds at 2.06 s and stays up on the
-    engine-0.7 default, one of dozens such runs in that sweep (engine 0.6: point 43227 of
-    onset_amplitude_s2_s3, the only one in four sweeps; engine 0.5: point 800 of onset_d1_d3;
-    engine 0.4: point 2659 of elderly; engine 0.3: point 40 of onset_d1_d3)."""
-    spec = load_spec(next(p for p in SWEEPS if p.stem == "onset_d1_d3"))
-    idx = np.array([205], dtype=np.uint64)
+    """A run that leaves the support area and still stands up: point 2154 of elderly, which leaves
+    the feet at 1.46 s, succeeds at 1.93 s and stays up on the engine-0.8 default, one of 66 such
+    runs in elderly, s2_s3 and sobol (none in onset_d1_d3 on engine 0.8; engine 0.7: point 205 of
+    onset_d1_d3; engine 0.6: point 43227 of onset_amplitude_s2_s3; engine 0.5: point 800 of
+    onset_d1_d3; engine 0.4: point 2659 of elderly; engine 0.3: point 40 of onset_d1_d3)."""
+    spec = load_spec(next(p for p in SWEEPS if p.stem == "elderly"))
+    idx = np.array([2154], dtype=np.uint64)
     full = _run(spec, {}, idx)
     early = _run(spec, EARLY_STOP_SWITCHES, idx)
     assert np.isfinite(full["metrics"][0, METRICS.index("exit_time_s")])

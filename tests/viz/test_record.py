@@ -285,24 +285,30 @@ def test_read_scalars_refuses_a_foreign_file(tmp_path):
         record.read_scalars(bad)
 
 
+def message_ends(data: bytes) -> list[int]:
+    """Byte offsets at which the messages of an RRD stream end: a 12-byte stream header, then
+    messages framed as (kind: u64, length: u64, payload) (rerun-sdk 0.41's RRF2 encoding)."""
+    assert data[:4] == b"RRF2", data[:4]
+    ends, off = [], 12
+    while off + 16 <= len(data):
+        off += 16 + int.from_bytes(data[off + 8 : off + 16], "little")
+        ends.append(off)
+    return ends
+
+
 def test_a_file_cut_at_a_message_boundary_is_caught(single, tmp_path):
     """A recording cut short exactly between two messages still streams in Rerun's reader; only
     its missing footer tells it is truncated, and `check_rrd` refuses it (a cut one third in
-    landed on such a boundary in ≈ 0.4 % of the files, which made the truncation test flaky)."""
+    landed on such a boundary in ≈ 0.4 % of the files, which made the truncation test flaky).
+    The cut is the last message end below a third of the file, found from the stream's framing
+    (a byte-by-byte search found none within 50 kB once a chunk grew to 63 kB, engine 0.8)."""
     data = single[0].read_bytes()
     record.check_rrd(single[0])  # the whole file, with its footer, passes
+    cut = max(e for e in message_ends(data) if e <= len(data) // 3)
     cut_file = tmp_path / "cut.rrd"
-    for cut in range(len(data) // 3, len(data) // 3 - 50_000, -1):
-        cut_file.write_bytes(data[:cut])
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                reader = RrdReader(cut_file)
-                sum(1 for _ in reader.stream())
-        except Exception:
-            continue
-        break
-    else:
-        pytest.fail("no message boundary within 50 kB below a third of the file")
+    cut_file.write_bytes(data[:cut])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert sum(1 for _ in RrdReader(cut_file).stream()) > 0  # a clean cut: it streams
     with pytest.raises(ValueError, match="no footer"):
         record.check_rrd(cut_file)
