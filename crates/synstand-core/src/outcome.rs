@@ -393,7 +393,7 @@ impl Tracker {
             self.foot_limit_time += dt;
         }
         self.peak_torque_foot = self.peak_torque_foot.max(s.torque_foot.abs());
-        if self.success.is_none_or(|(ts, _)| s.t < ts + STANCE_SETTLE_S) {
+        if self.success.map_or(true, |(ts, _)| s.t < ts + STANCE_SETTLE_S) {
             // The rise and its settling: the speed of a kick at its end counts too.
             self.rise_peak_speed = s.qd.iter().fold(self.rise_peak_speed, |a, v| a.max(v.abs()));
         }

@@ -314,13 +314,12 @@ fn rise_peak_joint_speed_is_the_largest_joint_speed_of_the_rise() {
         let r = simulate(&Engine::new(m), None, true);
         let tr = r.trajectory.unwrap();
         let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
-        let by_hand = tr
-            .t
-            .iter()
-            .enumerate()
-            .filter(|(_, &t)| t < until)
-            .flat_map(|(i, _)| tr.qd[4 * i..4 * i + 4].iter().map(|v| v.abs()))
-            .fold(0.0, f64::max);
+        let by_hand =
+            tr.t.iter()
+                .enumerate()
+                .filter(|(_, &t)| t < until)
+                .flat_map(|(i, _)| tr.qd[4 * i..4 * i + 4].iter().map(|v| v.abs()))
+                .fold(0.0, f64::max);
         let speed = metric(&r.outcome, "rise_peak_joint_speed_radps");
         assert_eq!(speed, by_hand, "δ3 = {shift}");
         assert!(speed > 0.5, "δ3 = {shift}: the body moves ({speed} rad/s)");
