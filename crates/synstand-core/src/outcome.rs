@@ -393,18 +393,15 @@ impl Tracker {
             self.foot_limit_time += dt;
         }
         self.peak_torque_foot = self.peak_torque_foot.max(s.torque_foot.abs());
-        if self.success.map_or(true, |(ts, _)| s.t < ts + STANCE_SETTLE_S) {
+        if self.success.is_some_and(|(ts, _)| s.t >= ts + STANCE_SETTLE_S) {
+            self.stance_time += dt;
+            if s.postural_clipped {
+                self.stance_clipped_time += dt;
+            }
+            self.stance_margin = self.stance_margin.min((x - self.c.support_x_min_m).min(self.c.support_x_max_m - x));
+        } else {
             // The rise and its settling: the speed of a kick at its end counts too.
             self.rise_peak_speed = s.qd.iter().fold(self.rise_peak_speed, |a, v| a.max(v.abs()));
-        }
-        if let Some((ts, _)) = self.success {
-            if s.t >= ts + STANCE_SETTLE_S {
-                self.stance_time += dt;
-                if s.postural_clipped {
-                    self.stance_clipped_time += dt;
-                }
-                self.stance_margin = self.stance_margin.min((x - self.c.support_x_min_m).min(self.c.support_x_max_m - x));
-            }
         }
         if s.in_reference {
             // RMS over the joints and the reference's span (a run that ends early counts the

@@ -323,7 +323,4 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
         "settings": settings_table,
         "result": {"cost": result.cost, "best_generation": result.generation},
     }
-    prov["settings"]["ensemble"] = [
-        " ".join(f"{p}×{f:g}" for p, f in body) or "nominal" for body in settings.ensemble
-    ]
     return write_synergy_toml(path, w, patterns, prov, min_weight=1e-12)
