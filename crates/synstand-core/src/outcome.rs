@@ -115,6 +115,8 @@ pub struct Sample {
     pub cop_off_foot: bool,
     /// The ankle torque the floor could not react (`foot.cop_limit`), N·m.
     pub torque_foot: f64,
+    /// The chair's front face's push on the knee (chair.rs), N.
+    pub chair_face_fx: f64,
 }
 
 /// Named scalar metrics (NaN where an event did not happen).
@@ -175,8 +177,10 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     "peak_torque_foot_nm",
     // The rise's speed (docs/calibration.md H17).
     "rise_peak_joint_speed_radps",
+    // Support the rise takes from the chair's front face on the knee (docs/calibration.md H18).
+    "rise_peak_chair_face_force_n",
 ];
-pub const N_METRICS: usize = 53;
+pub const N_METRICS: usize = 54;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 pub const NO_RECOVERY_HOLD_S: f64 = 0.05;
@@ -246,6 +250,8 @@ pub struct Tracker {
     peak_torque_foot: f64,
     /// max_j |θ̇_j| from t = 0 to `STANCE_SETTLE_S` after success (the whole run without one).
     rise_peak_speed: f64,
+    /// The chair front face's largest push on the knee over the same span.
+    rise_peak_face_force: f64,
     stop: StopReason,
     /// Since when the CoM, after an exit before success, has been outside on the exit side,
     /// moving away and down (reset when any of these stops holding).
@@ -295,6 +301,7 @@ impl Tracker {
             foot_limit_time: 0.0,
             peak_torque_foot: 0.0,
             rise_peak_speed: 0.0,
+            rise_peak_face_force: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
@@ -402,6 +409,7 @@ impl Tracker {
         } else {
             // The rise and its settling: the speed of a kick at its end counts too.
             self.rise_peak_speed = s.qd.iter().fold(self.rise_peak_speed, |a, v| a.max(v.abs()));
+            self.rise_peak_face_force = self.rise_peak_face_force.max(s.chair_face_fx);
         }
         if s.in_reference {
             // RMS over the joints and the reference's span (a run that ends early counts the
@@ -562,6 +570,7 @@ impl Tracker {
         m[50] = time_share(self.foot_limit_time);
         m[51] = self.peak_torque_foot;
         m[52] = self.rise_peak_speed;
+        m[53] = self.rise_peak_face_force;
         Outcome {
             label,
             strategy,

@@ -1,5 +1,6 @@
 //! A whole run: initial state → RK4 steps with the delay line → trajectory and outcome.
 
+use crate::chair::knee_contact_torques;
 use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT};
 use crate::integrator::rk4_step;
@@ -227,6 +228,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
             floor_fy: o.force_floor.y,
             cop_off_foot: !foot::on_foot(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor),
             torque_foot: o.torque_foot,
+            chair_face_fx: knee_contact_torques(&m.chair, &e.chain, &o.kin).1,
         });
         if let Some(tr) = traj.as_mut() {
             tr.push(t, x, o, floor_force(e, o), o.kin.com, foot::cop_x(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor));

@@ -66,6 +66,10 @@ class Settings:
     #: reference motion peaks at 2.7 rad/s). Weight 0 = the rule before H17.
     joint_speed_bound_radps: float = 4.0
     joint_speed_weight_per_radps: float = 5.0
+    #: The chair's front face's largest push on the knee in the rise costs this much per body
+    #: weight (docs/calibration.md H18: engine 0.8's set rose with its shanks wedged against the
+    #: chair's front face, up to 1.4 BW; the subject's legs do not touch the chair). 0 = before H18.
+    chair_face_weight_per_bw: float = 50.0
     distance_weight: float = 0.5
     push_force_n: float = 60.0
     push_start_s: float = 5.0
@@ -190,6 +194,8 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             c += s.tracking_weight_per_rad * (track if math.isfinite(track) else 1.0)
             speed = _metric(r, i, "rise_peak_joint_speed_radps")
             c += s.joint_speed_weight_per_radps * max(0.0, speed - s.joint_speed_bound_radps)
+            face = _metric(r, i, "rise_peak_chair_face_force_n") / (mass * model.get("body.gravity_mps2"))
+            c += s.chair_face_weight_per_bw * face
             c += 50.0 * max(0.0, _metric(r, i, "peak_activation") - 0.8)
             for j, per_kg in _TORQUE_BOUND_NM_PER_KG.items():
                 c += 0.2 * max(0.0, _metric(r, i, f"peak_torque_muscle_{j}_nm") - per_kg * mass)
