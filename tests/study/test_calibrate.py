@@ -112,3 +112,24 @@ def test_the_rise_peak_joint_speed_costs_its_excess_over_the_bound(model: synsta
     assert cost(s.joint_speed_bound_radps + 6.0) - cost(0.0) == pytest.approx(
         6.0 * s.joint_speed_weight_per_radps
     )
+
+
+def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Model) -> None:
+    """H18's term: weight × the nominal rise's peak push of the chair's front face / body weight."""
+    names = list(synstand.METRIC_NAMES)
+    stood_up = list(_core.LABEL_NAMES).index("stood_up")
+
+    def cost(face_n: float, settings: rule.Settings) -> float:
+        metrics = np.zeros((1, len(names)))
+        metrics[0, names.index("rise_peak_chair_face_force_n")] = face_n
+        metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
+        run = {"label": [stood_up], "stays_up": [True], "metrics": metrics}
+        return rule.cost_of([run], 0, 1, model, settings)
+
+    segments = ("shank", "thigh", "pelvis", "hat")
+    mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
+    body_weight_n = mass * model.get("body.gravity_mps2")
+    s = rule.Settings()
+    assert cost(body_weight_n, s) - cost(0.0, s) == pytest.approx(s.chair_face_weight_per_bw)
+    off = rule.Settings(chair_face_weight_per_bw=0.0)
+    assert cost(body_weight_n, off) == cost(0.0, off)

@@ -8,7 +8,8 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   synergy a shift of its whole trapezoid (s), log-scales of its rise, plateau and fall durations
   and of its amplitude, and a log-scale of every weight above 0.05.
 - **Objective** (minimised): effort Σ∫a² dt + tracking of the reference motion (the subject's
-  measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + distance to the
+  measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + the chair front
+  face's peak push on the knees in the rise (per body weight) + distance to the
   start set (½‖x‖² in gene units), with penalties for not standing up and for not staying up to
   the model's horizon, over an ensemble of bodies (the nominal, +5 % trunk and thigh mass, −5 %
   strength, +2 cm chair) so the optimum is not a knife edge, and for falling after a push of ±60 N
@@ -323,7 +324,7 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
             "search": "CMA-ES (cma), genes bounded, from the start set",
             "objective": "effort + tracking of the reference motion and its speed + distance to the "
             "start set + penalties (stand, stay up, ensemble of bodies, ±push, "
-            "issue 7's physiological bounds)",
+            "issue 7's physiological bounds, the chair's push on the knees)",
             "blind_to_the_onset_experiment": True,
         },
         "settings": settings_table,

@@ -4,6 +4,7 @@
 
 use crate::common;
 
+use synstand_core::chair::knee_contact_torques;
 use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
 use synstand_core::outcome::{Label, Outcome, Sample, Strategy, Tracker};
 use synstand_core::sim::simulate;
@@ -323,5 +324,33 @@ fn rise_peak_joint_speed_is_the_largest_joint_speed_of_the_rise() {
         let speed = metric(&r.outcome, "rise_peak_joint_speed_radps");
         assert_eq!(speed, by_hand, "δ3 = {shift}");
         assert!(speed > 0.5, "δ3 = {shift}: the body moves ({speed} rad/s)");
+    }
+}
+
+/// `rise_peak_chair_face_force_n` (docs/calibration.md H18) is the largest push of the chair's
+/// front face on the knee (chair.rs) over the span of `rise_peak_joint_speed_radps`, recomputed
+/// here from the recorded θ, θ̇: on the nominal, and on a chair whose front face stands 2 cm
+/// behind the seated knee's x (so the face pushes from the start).
+#[test]
+fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise() {
+    for face_x_m in [None, Some(0.02)] {
+        let mut m = Model::default();
+        if let Some(x) = face_x_m {
+            m.set_param("chair.seat_x_max_m", x).unwrap();
+        }
+        let e = Engine::new(m);
+        let r = simulate(&e, None, true);
+        let tr = r.trajectory.unwrap();
+        let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
+        let by_hand = (0..tr.len()).filter(|&i| tr.t[i] < until).fold(0.0, |a: f64, i| {
+            let q = Vec4::from_column_slice(&tr.q[4 * i..4 * i + 4]);
+            let qd = Vec4::from_column_slice(&tr.qd[4 * i..4 * i + 4]);
+            a.max(knee_contact_torques(&e.model.chair, &e.chain, &e.chain.kinematics(&q, &qd)).1)
+        });
+        let face = metric(&r.outcome, "rise_peak_chair_face_force_n");
+        assert_eq!(face, by_hand, "face at {face_x_m:?}");
+        if face_x_m.is_some() {
+            assert!(face > 100.0, "the knee starts 2 cm inside the face ({face} N)");
+        }
     }
 }
