@@ -11,17 +11,17 @@ import pytest
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.8 (the feet stand on the floor, in the body and
+#: δ3 (s) → (label, strategy, stays_up): engine 0.9 (the feet stand on the floor, in the body and
 #: in the stance stage's internal model; models/nominal_synergies.toml of the calibration rule with
-#: its joint-speed term, docs/calibration.md H17; engine 0.6's is the pinned_feet variant's, engine
-#: 0.5's the per_joint_pd variant's, engine 0.4's the linear_stance variant's, engine 0.3's the
-#: yield_brake variant's).
+#: its joint-speed and chair-face terms, docs/calibration.md H17, H18; engine 0.6's is the
+#: pinned_feet variant's, engine 0.5's the per_joint_pd variant's, engine 0.4's the linear_stance
+#: variant's, engine 0.3's the yield_brake variant's).
 GOLDEN = {
-    -0.10: ("unable_to_lift", "none", False),
-    -0.05: ("stood_up", "momentum", True),
-    0.0: ("stood_up", "momentum", True),
-    0.05: ("stood_up", "momentum", True),
-    0.10: ("unable_to_lift", "none", False),
+    -0.10: ("fell_backward", "none", False),
+    -0.05: ("unable_to_lift", "none", False),
+    0.0: ("stood_up", "stabilisation", True),
+    0.05: ("stood_up", "stabilisation", True),
+    0.10: ("fell_forward", "none", False),
 }
 
 
@@ -32,13 +32,14 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
     assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN[shift_s]
 
 
-def test_minus_100_ms_never_reaches_eta_but_does_with_pinned_feet(model: synstand.Model) -> None:
-    """The paper's −100 ms never reaches η: the default's (engine 0.8) does not either; the
-    pinned_feet variant's (engine 0.6) does, and falls after its success (a missed claim, pinned)."""
+def test_minus_100_ms_reaches_eta_and_falls_back_as_with_pinned_feet(model: synstand.Model) -> None:
+    """The paper's −100 ms never reaches η. The default's (engine 0.9) does, and falls backward;
+    the pinned_feet variant's (engine 0.6) reaches η too, and falls after its success (a missed
+    claim, pinned)."""
     eta = model.get("outcome.height_threshold_m")
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
-    assert r.outcome.label == "unable_to_lift"
-    assert np.isnan(r.outcome.metrics["time_com_reaches_eta_s"])
+    assert r.outcome.label == "fell_backward"
+    assert np.isfinite(r.outcome.metrics["time_com_reaches_eta_s"])
     pinned = synstand.Model.variant("pinned_feet")
     r = synstand.simulate(pinned, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
     assert r.outcome.metrics["max_com_height_m"] >= eta
