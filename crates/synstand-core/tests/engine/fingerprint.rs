@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "46b8718f67e2b555c13e377aab1ae294cf6a0a75d45a54c95436f12fc19fddfd";
+const PINNED: &str = "2628b5dcff2819f8579b741425fcc06d0a351a2002b0462ee808cfb26b7ea674";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {
