@@ -133,3 +133,21 @@ def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Mo
     assert cost(body_weight_n, s) - cost(0.0, s) == pytest.approx(s.chair_face_weight_per_bw)
     off = rule.Settings(chair_face_weight_per_bw=0.0)
     assert cost(body_weight_n, off) == cost(0.0, off)
+
+
+def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) -> None:
+    """H19's term: weight × the nominal rise's largest excursion of a joint past its range."""
+    names = list(synstand.METRIC_NAMES)
+    stood_up = list(_core.LABEL_NAMES).index("stood_up")
+
+    def cost(excursion_rad: float, settings: rule.Settings) -> float:
+        metrics = np.zeros((1, len(names)))
+        metrics[0, names.index("rise_peak_range_excursion_rad")] = excursion_rad
+        metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
+        run = {"label": [stood_up], "stays_up": [True], "metrics": metrics}
+        return rule.cost_of([run], 0, 1, model, settings)
+
+    s = rule.Settings()
+    assert cost(0.2, s) - cost(0.0, s) == pytest.approx(0.2 * s.range_excursion_weight_per_rad)
+    off = rule.Settings(range_excursion_weight_per_rad=0.0)
+    assert cost(0.2, off) == cost(0.0, off)

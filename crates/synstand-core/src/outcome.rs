@@ -117,6 +117,9 @@ pub struct Sample {
     pub torque_foot: f64,
     /// The chair's front face's push on the knee (chair.rs), N.
     pub chair_face_fx: f64,
+    /// How far the joint furthest outside its range (`resistance.range_lo_rad` … `range_hi_rad`,
+    /// where eq. (2)'s limit torque sets in) is beyond it, rad (0 inside every range).
+    pub range_excursion_rad: f64,
 }
 
 /// Named scalar metrics (NaN where an event did not happen).
@@ -179,8 +182,10 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     "rise_peak_joint_speed_radps",
     // Support the rise takes from the chair's front face on the knee (docs/calibration.md H18).
     "rise_peak_chair_face_force_n",
+    // How far a joint goes past its range in the rise (docs/calibration.md H19).
+    "rise_peak_range_excursion_rad",
 ];
-pub const N_METRICS: usize = 54;
+pub const N_METRICS: usize = 55;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 pub const NO_RECOVERY_HOLD_S: f64 = 0.05;
@@ -252,6 +257,8 @@ pub struct Tracker {
     rise_peak_speed: f64,
     /// The chair front face's largest push on the knee over the same span.
     rise_peak_face_force: f64,
+    /// The largest `Sample::range_excursion_rad` over the same span.
+    rise_peak_excursion: f64,
     stop: StopReason,
     /// Since when the CoM, after an exit before success, has been outside on the exit side,
     /// moving away and down (reset when any of these stops holding).
@@ -302,6 +309,7 @@ impl Tracker {
             peak_torque_foot: 0.0,
             rise_peak_speed: 0.0,
             rise_peak_face_force: 0.0,
+            rise_peak_excursion: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
@@ -410,6 +418,7 @@ impl Tracker {
             // The rise and its settling: the speed of a kick at its end counts too.
             self.rise_peak_speed = s.qd.iter().fold(self.rise_peak_speed, |a, v| a.max(v.abs()));
             self.rise_peak_face_force = self.rise_peak_face_force.max(s.chair_face_fx);
+            self.rise_peak_excursion = self.rise_peak_excursion.max(s.range_excursion_rad);
         }
         if s.in_reference {
             // RMS over the joints and the reference's span (a run that ends early counts the
@@ -571,6 +580,7 @@ impl Tracker {
         m[51] = self.peak_torque_foot;
         m[52] = self.rise_peak_speed;
         m[53] = self.rise_peak_face_force;
+        m[54] = self.rise_peak_excursion;
         Outcome {
             label,
             strategy,

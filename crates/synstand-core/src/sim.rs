@@ -4,11 +4,11 @@ use crate::chair::knee_contact_torques;
 use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT};
 use crate::integrator::rk4_step;
-use crate::model::{ComBody, Model, N_MUSCLES};
+use crate::model::{ComBody, Model, Resistance, N_MUSCLES};
 use crate::outcome::{Outcome, Sample, StopReason, Tracker};
 use crate::postural::DelayLine;
 use crate::reference;
-use crate::skeletal::Vec2;
+use crate::skeletal::{Vec2, Vec4};
 use crate::stance::StanceMemory;
 
 /// Recorded trajectory, row-major columns (one row per accepted step, plus the final state).
@@ -128,6 +128,13 @@ pub fn body_clearance(e: &Engine, o: &Outputs) -> (f64, bool) {
     (lowest, in_chair)
 }
 
+/// How far the joint furthest outside its range (eq. (2)'s θ_lo … θ_hi) is beyond it, rad; 0
+/// inside every range.
+pub fn range_excursion(r: &Resistance, q: &Vec4) -> f64 {
+    let (lo, hi) = (r.range_lo_rad.arr(), r.range_hi_rad.arr());
+    (0..4).fold(0.0, |a: f64, j| a.max(lo[j] - q[j]).max(q[j] - hi[j]))
+}
+
 /// The CoM tested against the criteria: the moving segments' or the whole body's.
 pub fn criteria_com(e: &Engine, com_moving: Vec2) -> Vec2 {
     match e.model.outcome.com {
@@ -229,6 +236,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
             cop_off_foot: !foot::on_foot(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor),
             torque_foot: o.torque_foot,
             chair_face_fx: knee_contact_torques(&m.chair, &e.chain, &o.kin).1,
+            range_excursion_rad: range_excursion(&m.resistance, &part(x, 0)),
         });
         if let Some(tr) = traj.as_mut() {
             tr.push(t, x, o, floor_force(e, o), o.kin.com, foot::cop_x(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor));

@@ -9,7 +9,8 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   and of its amplitude, and a log-scale of every weight above 0.05.
 - **Objective** (minimised): effort Σ∫a² dt + tracking of the reference motion (the subject's
   measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + the chair front
-  face's peak push on the knees in the rise (per body weight) + distance to the
+  face's peak push on the knees in the rise (per body weight) and the rise's largest excursion
+  of a joint past its range (per rad) + distance to the
   start set (½‖x‖² in gene units), with penalties for not standing up and for not staying up to
   the model's horizon, over an ensemble of bodies (the nominal, +5 % trunk and thigh mass, −5 %
   strength, +2 cm chair) so the optimum is not a knife edge, and for falling after a push of ±60 N
@@ -71,6 +72,10 @@ class Settings:
     #: weight (docs/calibration.md H18: engine 0.8's set rose with its shanks wedged against the
     #: chair's front face, up to 1.4 BW; the subject's legs do not touch the chair). 0 = before H18.
     chair_face_weight_per_bw: float = 50.0
+    #: The rise's largest excursion of a joint past its range (eq. (2)'s θ_lo … θ_hi, where the
+    #: limit torque sets in) costs this much per rad (docs/calibration.md H19: every set the rule
+    #: derived overshot a range by 0.15–0.32 rad, held only by the limit's spring). 0 = before H19.
+    range_excursion_weight_per_rad: float = 100.0
     distance_weight: float = 0.5
     push_force_n: float = 60.0
     push_start_s: float = 5.0
@@ -197,6 +202,7 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             c += s.joint_speed_weight_per_radps * max(0.0, speed - s.joint_speed_bound_radps)
             face = _metric(r, i, "rise_peak_chair_face_force_n") / (mass * model.get("body.gravity_mps2"))
             c += s.chair_face_weight_per_bw * face
+            c += s.range_excursion_weight_per_rad * _metric(r, i, "rise_peak_range_excursion_rad")
             c += 50.0 * max(0.0, _metric(r, i, "peak_activation") - 0.8)
             for j, per_kg in _TORQUE_BOUND_NM_PER_KG.items():
                 c += 0.2 * max(0.0, _metric(r, i, f"peak_torque_muscle_{j}_nm") - per_kg * mass)
@@ -324,7 +330,7 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
             "search": "CMA-ES (cma), genes bounded, from the start set",
             "objective": "effort + tracking of the reference motion and its speed + distance to the "
             "start set + penalties (stand, stay up, ensemble of bodies, ±push, "
-            "issue 7's physiological bounds, the chair's push on the knees)",
+            "issue 7's physiological bounds, the chair's push on the knees, joints past their range)",
             "blind_to_the_onset_experiment": True,
         },
         "settings": settings_table,

@@ -354,3 +354,29 @@ fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise(
         }
     }
 }
+
+/// `rise_peak_range_excursion_rad` (docs/calibration.md H19) is how far the joint furthest
+/// outside its range (eq. (2)'s θ_lo … θ_hi) goes beyond it over the span of
+/// `rise_peak_joint_speed_radps`, recomputed here from the recorded θ: on the nominal, and with
+/// the knee's range ending at 1.0 rad, so the seated knee (1.6 rad) is past it from the start.
+#[test]
+fn rise_peak_range_excursion_is_the_largest_excursion_past_a_joint_range_in_the_rise() {
+    for knee_hi_rad in [None, Some(1.0)] {
+        let mut m = Model::default();
+        if let Some(hi) = knee_hi_rad {
+            m.set_param("resistance.range_hi_rad.knee", hi).unwrap();
+        }
+        let (lo, hi) = (m.resistance.range_lo_rad.arr(), m.resistance.range_hi_rad.arr());
+        let r = simulate(&Engine::new(m), None, true);
+        let tr = r.trajectory.unwrap();
+        let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
+        let by_hand = (0..tr.len()).filter(|&i| tr.t[i] < until).fold(0.0, |a: f64, i| {
+            (0..4).fold(a, |a, j| a.max(lo[j] - tr.q[4 * i + j]).max(tr.q[4 * i + j] - hi[j]))
+        });
+        let excursion = metric(&r.outcome, "rise_peak_range_excursion_rad");
+        assert_eq!(excursion, by_hand, "knee range end {knee_hi_rad:?}");
+        if knee_hi_rad.is_some() {
+            assert!(excursion > 0.5, "the seated knee is 0.6 rad past 1.0 rad ({excursion} rad)");
+        }
+    }
+}
