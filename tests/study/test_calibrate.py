@@ -95,19 +95,23 @@ def test_success_pushes_are_a_pair_of_opposite_forces_or_none() -> None:
     assert rule.success_pushes(rule.Settings(success_push_force_n=0.0)) == ()
 
 
+def _nominal_cost(model: synstand.Model, metric: str, value: float, settings: rule.Settings) -> float:
+    """The rule's cost of a nominal run that stands and stays up, all metrics 0 but `metric`."""
+    names = list(synstand.METRIC_NAMES)
+    metrics = np.zeros((1, len(names)))
+    metrics[0, names.index(metric)] = value
+    metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
+    run = {"label": [list(_core.LABEL_NAMES).index("stood_up")], "stays_up": [True], "metrics": metrics}
+    return rule.cost_of([run], 0, 1, model, settings)
+
+
 def test_the_rise_peak_joint_speed_costs_its_excess_over_the_bound(model: synstand.Model) -> None:
     """H17's term: weight × (the nominal run's peak joint speed − bound)⁺, nothing below the bound."""
-    names = list(synstand.METRIC_NAMES)
-    stood_up = list(_core.LABEL_NAMES).index("stood_up")
+    s = rule.Settings()
 
     def cost(speed_radps: float) -> float:
-        metrics = np.zeros((1, len(names)))
-        metrics[0, names.index("rise_peak_joint_speed_radps")] = speed_radps
-        metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
-        run = {"label": [stood_up], "stays_up": [True], "metrics": metrics}
-        return rule.cost_of([run], 0, 1, model, rule.Settings())
+        return _nominal_cost(model, "rise_peak_joint_speed_radps", speed_radps, s)
 
-    s = rule.Settings()
     assert cost(s.joint_speed_bound_radps - 1.0) == cost(0.0)
     assert cost(s.joint_speed_bound_radps + 6.0) - cost(0.0) == pytest.approx(
         6.0 * s.joint_speed_weight_per_radps
@@ -116,38 +120,19 @@ def test_the_rise_peak_joint_speed_costs_its_excess_over_the_bound(model: synsta
 
 def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Model) -> None:
     """H18's term: weight × the nominal rise's peak push of the chair's front face / body weight."""
-    names = list(synstand.METRIC_NAMES)
-    stood_up = list(_core.LABEL_NAMES).index("stood_up")
-
-    def cost(face_n: float, settings: rule.Settings) -> float:
-        metrics = np.zeros((1, len(names)))
-        metrics[0, names.index("rise_peak_chair_face_force_n")] = face_n
-        metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
-        run = {"label": [stood_up], "stays_up": [True], "metrics": metrics}
-        return rule.cost_of([run], 0, 1, model, settings)
-
     segments = ("shank", "thigh", "pelvis", "hat")
     mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
     body_weight_n = mass * model.get("body.gravity_mps2")
-    s = rule.Settings()
-    assert cost(body_weight_n, s) - cost(0.0, s) == pytest.approx(s.chair_face_weight_per_bw)
-    off = rule.Settings(chair_face_weight_per_bw=0.0)
-    assert cost(body_weight_n, off) == cost(0.0, off)
+    for s in (rule.Settings(), rule.Settings(chair_face_weight_per_bw=0.0)):
+        extra = _nominal_cost(model, "rise_peak_chair_face_force_n", body_weight_n, s)
+        base = _nominal_cost(model, "rise_peak_chair_face_force_n", 0.0, s)
+        assert extra - base == pytest.approx(s.chair_face_weight_per_bw, abs=1e-12)
 
 
 def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) -> None:
-    """H19's term: weight × the nominal rise's largest excursion of a joint past its range."""
-    names = list(synstand.METRIC_NAMES)
-    stood_up = list(_core.LABEL_NAMES).index("stood_up")
-
-    def cost(excursion_rad: float, settings: rule.Settings) -> float:
-        metrics = np.zeros((1, len(names)))
-        metrics[0, names.index("rise_peak_range_excursion_rad")] = excursion_rad
-        metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
-        run = {"label": [stood_up], "stays_up": [True], "metrics": metrics}
-        return rule.cost_of([run], 0, 1, model, settings)
-
-    s = rule.Settings()
-    assert cost(0.2, s) - cost(0.0, s) == pytest.approx(0.2 * s.range_excursion_weight_per_rad)
-    off = rule.Settings(range_excursion_weight_per_rad=0.0)
-    assert cost(0.2, off) == cost(0.0, off)
+    """H19's term (off by default, rejected): weight × the nominal rise's largest excursion of a
+    joint past its range."""
+    for s in (rule.Settings(), rule.Settings(range_excursion_weight_per_rad=100.0)):
+        extra = _nominal_cost(model, "rise_peak_range_excursion_rad", 0.2, s)
+        base = _nominal_cost(model, "rise_peak_range_excursion_rad", 0.0, s)
+        assert extra - base == pytest.approx(0.2 * s.range_excursion_weight_per_rad, abs=1e-12)

@@ -9,8 +9,7 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   and of its amplitude, and a log-scale of every weight above 0.05.
 - **Objective** (minimised): effort Σ∫a² dt + tracking of the reference motion (the subject's
   measured kinematics, RMS rad, and the rise's peak joint speed above 4 rad/s) + the chair front
-  face's peak push on the knees in the rise (per body weight) and the rise's largest excursion
-  of a joint past its range (per rad) + distance to the
+  face's peak push on the knees in the rise (per body weight) + distance to the
   start set (½‖x‖² in gene units), with penalties for not standing up and for not staying up to
   the model's horizon, over an ensemble of bodies (the nominal, +5 % trunk and thigh mass, −5 %
   strength, +2 cm chair) so the optimum is not a knife edge, and for falling after a push of ±60 N
@@ -73,9 +72,9 @@ class Settings:
     #: chair's front face, up to 1.4 BW; the subject's legs do not touch the chair). 0 = before H18.
     chair_face_weight_per_bw: float = 50.0
     #: The rise's largest excursion of a joint past its range (eq. (2)'s θ_lo … θ_hi, where the
-    #: limit torque sets in) costs this much per rad (docs/calibration.md H19: every set the rule
-    #: derived overshot a range by 0.15–0.32 rad, held only by the limit's spring). 0 = before H19.
-    range_excursion_weight_per_rad: float = 100.0
+    #: limit torque sets in) costs this much per rad. Off (0): docs/calibration.md H19, with 100
+    #: per rad, was rejected (its set still overshot by 0.17 rad and kicked at 10 rad/s).
+    range_excursion_weight_per_rad: float = 0.0
     distance_weight: float = 0.5
     push_force_n: float = 60.0
     push_start_s: float = 5.0
@@ -330,7 +329,7 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
             "search": "CMA-ES (cma), genes bounded, from the start set",
             "objective": "effort + tracking of the reference motion and its speed + distance to the "
             "start set + penalties (stand, stay up, ensemble of bodies, ±push, "
-            "issue 7's physiological bounds, the chair's push on the knees, joints past their range)",
+            "issue 7's physiological bounds, the chair's push on the knees)",
             "blind_to_the_onset_experiment": True,
         },
         "settings": settings_table,

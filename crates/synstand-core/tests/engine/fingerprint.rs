@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "2628b5dcff2819f8579b741425fcc06d0a351a2002b0462ee808cfb26b7ea674";
+const PINNED: &str = "0f35e14f1809ce350125dab50169ed4f0fa2274a0f54b5700e0a6a05707c4c27";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -304,6 +304,11 @@ impl SuccessTime for Outcome {
     }
 }
 
+/// Where the span of the `rise_peak_*` metrics ends: `STANCE_SETTLE_S` after success, or never.
+fn rise_end_s(o: &Outcome) -> f64 {
+    o.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S)
+}
+
 /// `rise_peak_joint_speed_radps` (docs/calibration.md H17) is max_j |θ̇_j| over the recorded
 /// trajectory from t = 0 to `STANCE_SETTLE_S` after success, and the whole run without success:
 /// checked on a run that stands (the nominal) and on one that never lifts (δ3 = −100 ms).
@@ -314,7 +319,7 @@ fn rise_peak_joint_speed_is_the_largest_joint_speed_of_the_rise() {
         m.set_param("synergy.3.onset_shift_s", shift).unwrap();
         let r = simulate(&Engine::new(m), None, true);
         let tr = r.trajectory.unwrap();
-        let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
+        let until = rise_end_s(&r.outcome);
         let by_hand =
             tr.t.iter()
                 .enumerate()
@@ -341,7 +346,7 @@ fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise(
         let e = Engine::new(m);
         let r = simulate(&e, None, true);
         let tr = r.trajectory.unwrap();
-        let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
+        let until = rise_end_s(&r.outcome);
         let by_hand = (0..tr.len()).filter(|&i| tr.t[i] < until).fold(0.0, |a: f64, i| {
             let q = Vec4::from_column_slice(&tr.q[4 * i..4 * i + 4]);
             let qd = Vec4::from_column_slice(&tr.qd[4 * i..4 * i + 4]);
@@ -369,7 +374,7 @@ fn rise_peak_range_excursion_is_the_largest_excursion_past_a_joint_range_in_the_
         let (lo, hi) = (m.resistance.range_lo_rad.arr(), m.resistance.range_hi_rad.arr());
         let r = simulate(&Engine::new(m), None, true);
         let tr = r.trajectory.unwrap();
-        let until = r.outcome.success_time().map_or(f64::INFINITY, |ts| ts + synstand_core::outcome::STANCE_SETTLE_S);
+        let until = rise_end_s(&r.outcome);
         let by_hand = (0..tr.len()).filter(|&i| tr.t[i] < until).fold(0.0, |a: f64, i| {
             (0..4).fold(a, |a, j| a.max(lo[j] - tr.q[4 * i + j]).max(tr.q[4 * i + j] - hi[j]))
         });
