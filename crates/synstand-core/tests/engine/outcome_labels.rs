@@ -375,9 +375,9 @@ fn rise_peak_range_excursion_is_the_largest_excursion_past_a_joint_range_in_the_
         let r = simulate(&Engine::new(m), None, true);
         let tr = r.trajectory.unwrap();
         let until = rise_end_s(&r.outcome);
-        let by_hand = (0..tr.len()).filter(|&i| tr.t[i] < until).fold(0.0, |a: f64, i| {
-            (0..4).fold(a, |a, j| a.max(lo[j] - tr.q[4 * i + j]).max(tr.q[4 * i + j] - hi[j]))
-        });
+        let by_hand = (0..tr.len())
+            .filter(|&i| tr.t[i] < until)
+            .fold(0.0, |a: f64, i| (0..4).fold(a, |a, j| a.max(lo[j] - tr.q[4 * i + j]).max(tr.q[4 * i + j] - hi[j])));
         let excursion = metric(&r.outcome, "rise_peak_range_excursion_rad");
         assert_eq!(excursion, by_hand, "knee range end {knee_hi_rad:?}");
         if knee_hi_rad.is_some() {
