@@ -334,8 +334,8 @@ fn rise_peak_joint_speed_is_the_largest_joint_speed_of_the_rise() {
 
 /// `rise_peak_chair_face_force_n` (docs/calibration.md H18) is the largest push of the chair's
 /// front face on the knee (chair.rs) over the span of `rise_peak_joint_speed_radps`, recomputed
-/// here from the recorded θ, θ̇: on the nominal, and on a chair whose front face stands 2 cm
-/// behind the seated knee's x (so the face pushes from the start).
+/// here from the recorded θ, θ̇: on the nominal, and on a chair whose front face stands 2 cm in
+/// front of the seated knee (so the knee starts inside the chair's block and the face pushes).
 #[test]
 fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise() {
     for face_x_m in [None, Some(0.02)] {
