@@ -35,7 +35,6 @@
 
 use crate::chair::chair_torques;
 use crate::foot::{self, FootStatics};
-use crate::integrator::rk4_step;
 use crate::inverse::solve_activations;
 use crate::model::{Model, N_MUSCLES};
 use crate::muscle::{Mat4x12, MuscleSet, Vec12};
@@ -176,6 +175,30 @@ pub fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: 
     let mut rhs_free = tau_mus + tau_res + tau_chair + w - bias;
     rhs_free[0] = tau_chair[0] - bias[0];
     Some(foot::limit(&statics, chain, &kin, &mass, &rhs_free, tau_ankle, f_chair, m.body.feet_mass_kg, qdd).1)
+}
+
+/// ẋ = (θ̇, θ̈) of the internal model (`plant_qdd`) in its state x = (θ, θ̇).
+#[inline(always)]
+fn plant_xdot(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, tau: &Vec4, x: &Vec8) -> Option<Vec8> {
+    let (q, qd) = (x.fixed_rows::<4>(0).into_owned(), x.fixed_rows::<4>(4).into_owned());
+    let qdd = plant_qdd(m, chain, muscles, act, &q, &qd, tau)?;
+    Some(Vec8::from_fn(|i, _| if i < 4 { qd[i] } else { qdd[i - 4] }))
+}
+
+/// One step of `integrator::rk4_step` (the same formula, term for term) for the internal model.
+///
+/// Written out instead of passing `plant_xdot` to `rk4_step` in a closure: a closure is compiled
+/// for the target features of the function it is written in, so it stayed a baseline-SSE2 call
+/// from the AVX2 run loop (35 % of a default 3 s run, measured with `perf`); as plain inlined
+/// calls the window's 400 plant evaluations per recomputation are built with the loop's AVX2.
+/// The same bits either way (no FMA is enabled, so nothing is contracted).
+#[inline(always)]
+fn window_rk4_step(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, tau: &Vec4, x: &Vec8, h: f64) -> Option<Vec8> {
+    let k1 = plant_xdot(m, chain, muscles, act, tau, x)?;
+    let k2 = plant_xdot(m, chain, muscles, act, tau, &(*x + k1 * (0.5 * h)))?;
+    let k3 = plant_xdot(m, chain, muscles, act, tau, &(*x + k2 * (0.5 * h)))?;
+    let k4 = plant_xdot(m, chain, muscles, act, tau, &(*x + k3 * h))?;
+    Some(*x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0))
 }
 
 /// e^{M} for a small square matrix by scaling and squaring of its Taylor series.
@@ -435,18 +458,14 @@ impl StanceMemory {
         let n = self.len - 1;
         let l = d.lag_steps.min(n);
         let k = d.nonlinear_step;
-        // Integrated in absolute angles (θ, θ̇), each step the engine's own RK4 (integrator.rs).
+        // Integrated in absolute angles (θ, θ̇), each step the engine's RK4 (integrator.rs).
         let x0 = self.states[(n - l) % cap];
         let mut x = Vec8::from_fn(|i, _| if i < 4 { d.q_eq[i] + x0[i] } else { x0[i] });
         let mut j = n - l;
         while j < n {
             let steps = k.min(n - j);
             let (act, tau) = (self.acts[j % cap], self.torques[j % cap]);
-            x = rk4_step(0.0, &x, steps as f64 * d.dt_s, |_, _, xs: &Vec8| {
-                let (q, qd) = (xs.fixed_rows::<4>(0).into_owned(), xs.fixed_rows::<4>(4).into_owned());
-                let qdd = plant_qdd(m, chain, muscles, &act, &q, &qd, &tau)?;
-                Some(Vec8::from_fn(|i, _| if i < 4 { qd[i] } else { qdd[i - 4] }))
-            })?;
+            x = window_rk4_step(m, chain, muscles, &act, &tau, &x, steps as f64 * d.dt_s)?;
             j += steps;
         }
         Some(Vec8::from_fn(|i, _| if i < 4 { x[i] - d.q_eq[i] } else { x[i] }))
