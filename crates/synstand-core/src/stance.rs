@@ -554,3 +554,28 @@ impl StanceMemory {
         x
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `window_rk4_step` is `integrator::rk4_step` written out: the same bits, from a state in a
+    /// rise (joints away from the set-point, moving) with activations and a postural torque on.
+    #[test]
+    fn window_rk4_step_is_the_integrators_rk4_bit_for_bit() {
+        let m = Model::default();
+        let (chain, muscles) = (Chain::new(&m), MuscleSet::new(&m));
+        let act = Vec12::from_fn(|i, _| 0.05 + 0.07 * i as f64);
+        let tau = Vec4::new(12.0, -30.0, 8.0, -5.0);
+        let x = Vec8::from_column_slice(&[0.1, 0.9, 1.2, 0.3, 0.4, -2.0, -1.5, 0.6]);
+        for h in [1e-3, 5e-3] {
+            let written_out = window_rk4_step(&m, &chain, &muscles, &act, &tau, &x, h).unwrap();
+            let general =
+                crate::integrator::rk4_step(0.0, &x, h, |_, _, xs: &Vec8| plant_xdot(&m, &chain, &muscles, &act, &tau, xs)).unwrap();
+            assert!(written_out != x, "the step moved the state");
+            for i in 0..8 {
+                assert_eq!(written_out[i].to_bits(), general[i].to_bits(), "component {i} at h = {h} s");
+            }
+        }
+    }
+}
