@@ -26,6 +26,7 @@ import numpy as np
 
 import synstand
 from synstand import _core, sweep
+from synstand.sweep import store as store_module
 
 GOAL_RATE = 600.0
 GOAL_SCALING = 1.8
@@ -131,14 +132,17 @@ def main() -> None:
             # The Python side alone (rows → Polars frame → atomic parquet part), on stored results:
             # what each chunk adds while the pool waits. Independent of machine load on the pool.
             chunk = sweep.DEFAULT_CHUNK_SIZE
-            results = [(c, eng.run(s0, min(s0 + chunk, n))) for c, s0 in enumerate(range(0, n, chunk))]
+            bounds = [(s0, min(s0 + chunk, n)) for s0 in range(0, n, chunk)]
+            results = [(c, (s0, e0), eng.run(s0, e0)) for c, (s0, e0) in enumerate(bounds)]
             store_dir = tmp / f"store_{threads}"
             (store_dir / "parts").mkdir(parents=True)
 
             def store() -> None:
-                for c, res in results:
-                    df = sweep._frame(res, eng.axis_paths, c)
-                    sweep._atomic_write(sweep.part_path(store_dir, c), lambda p: df.write_parquet(p))
+                # What `sweep.run` does per chunk once the engine returns: the rows' frame, then
+                # the part and its manifest entry, each written atomically (store.write_chunk).
+                for c, points, res in results:
+                    df = store_module.results_frame(res, eng.axis_paths, c)
+                    store_module.write_chunk(store_dir, c, "bench", points, df, None)
 
             t_store = best_of(store, a.repeat)
             sim_wall = cpu[0] / threads  # the simulations' share of wall time on an uncontended machine
