@@ -320,6 +320,7 @@ impl Tracker {
         x >= self.c.support_x_min_m && x <= self.c.support_x_max_m
     }
 
+    #[inline(always)]
     pub fn push(&mut self, s: &Sample) {
         let first = self.prev_t.is_none();
         let dt = self.prev_t.map_or(0.0, |p| s.t - p);

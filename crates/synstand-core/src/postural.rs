@@ -57,6 +57,7 @@ impl DelayLine {
 
     /// (Δq, Δq̇) at time t (linear between samples; held before the first and after the last;
     /// before the oldest kept sample, that one is held). Panics if nothing was pushed.
+    #[inline(always)]
     pub fn at(&self, t: f64) -> (Vec4, Vec4) {
         let n = self.len;
         assert!(n > 0, "DelayLine::at before the first push");

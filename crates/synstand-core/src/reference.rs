@@ -5,6 +5,7 @@ use crate::skeletal::Vec4;
 
 /// Cubic Hermite interpolation of the stored angles and velocities (C¹ in t). Before the
 /// first sample the first posture is held, after the last the last one, at zero velocity.
+#[inline(always)]
 pub fn sample(r: &Reference, t: f64) -> (Vec4, Vec4) {
     let n = r.q_rad.len();
     let x = (t - r.t0_s) / r.dt_s;

@@ -4,7 +4,7 @@ use crate::chair::knee_contact_torques;
 use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT};
 use crate::integrator::rk4_step;
-use crate::model::{ComBody, Model, Resistance, N_MUSCLES};
+use crate::model::{ComBody, Model, Reference, Resistance, N_MUSCLES};
 use crate::outcome::{Outcome, Sample, StopReason, Tracker};
 use crate::postural::DelayLine;
 use crate::reference;
@@ -183,6 +183,56 @@ unsafe fn simulate_avx2(e: &Engine, duration_s: Option<f64>, record: bool) -> Si
     simulate_body(e, duration_s, record)
 }
 
+/// Push the error x̂ − x at t into the delay line; x̂(t) taken from `known` when it holds the time
+/// inputs of this very t (the last RK4 stage's, at t_prev + h, when that equals t0 + n h: the
+/// same sample). A function for the reason `observe` is one.
+#[inline(always)]
+fn push_error(motion: &Reference, delay: &mut DelayLine, t: f64, x: &State, known: Option<&Outputs>) {
+    let (qr, qdr) = match known {
+        Some(o) if o.time_inputs_s == Some(t) => (o.q_ref, o.qd_ref),
+        _ => reference::sample(motion, t),
+    };
+    delay.push(qr - part(x, 0), qdr - part(x, 1));
+}
+
+/// Feed one evaluated step to the outcome tracker and, when recording, to the trajectory.
+///
+/// A function, not a closure in `simulate_body`: a closure is compiled for the target features
+/// of the function it is written in (baseline SSE2), so it stayed an out-of-line call from the
+/// AVX2 run loop; this inlines into it (the same bits: no FMA is enabled).
+#[inline(always)]
+fn observe(e: &Engine, reference_end_s: f64, t: f64, x: &State, o: &Outputs, tracker: &mut Tracker, traj: &mut Option<Trajectory>) {
+    let m = &e.model;
+    let com = criteria_com(e, o.kin.com);
+    let act_sq: f64 = (0..N_MUSCLES).map(|i| o.activation[i] * o.activation[i]).sum();
+    tracker.push(&Sample {
+        t,
+        com,
+        hip_y: o.kin.hip.y,
+        chair_fy: o.force_chair.y,
+        torque_muscle: o.torque_muscle,
+        torque_postural: o.torque_postural,
+        torque_impedance: o.torque_impedance,
+        torque_intrinsic: o.torque_intrinsic,
+        torque_tone: o.torque_tone,
+        qd: part(x, 1),
+        q_err: o.q_ref - part(x, 0),
+        in_reference: t <= reference_end_s,
+        activation_sq_sum: act_sq,
+        activation_max: o.activation.max(),
+        body_clearance: body_clearance(e, o),
+        postural_clipped: o.postural_clipped.iter().any(|c| *c),
+        floor_fy: o.force_floor.y,
+        cop_off_foot: !foot::on_foot(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor),
+        torque_foot: o.torque_foot,
+        chair_face_fx: knee_contact_torques(&m.chair, &e.chain, &o.kin).1,
+        range_excursion_rad: range_excursion(&m.resistance, &part(x, 0)),
+    });
+    if let Some(tr) = traj.as_mut() {
+        tr.push(t, x, o, floor_force(e, o), o.kin.com, foot::cop_x(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor));
+    }
+}
+
 #[inline(always)]
 fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
     let m = &e.model;
@@ -192,16 +242,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
     let mut x = initial_state(m);
     let t0 = 0.0;
     let mut ctl = Control::new(DelayLine::for_delay(t0, h, m.postural.delay_s));
-    // The error x̂ − x at t; x̂(t) taken from `known` when it holds the time inputs of this very t
-    // (the last RK4 stage's, at t_prev + h, when that equals t0 + n h: the same sample).
-    let push_error = |delay: &mut DelayLine, t: f64, x: &State, known: Option<&Outputs>| {
-        let (qr, qdr) = match known {
-            Some(o) if o.time_inputs_s == Some(t) => (o.q_ref, o.qd_ref),
-            _ => reference::sample(&m.reference, t),
-        };
-        delay.push(qr - part(x, 0), qdr - part(x, 1));
-    };
-    push_error(&mut ctl.delay, t0, &x, None);
+    push_error(&m.reference, &mut ctl.delay, t0, &x, None);
     let mut stance_memory = e.stance.as_ref().map(StanceMemory::new);
 
     let mut tracker = Tracker::new(m.outcome, m.chair.height_m);
@@ -211,37 +252,6 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
     let mut end = out.clone();
     let runaway = m.outcome.runaway_speed_radps;
     let reference_end_s = m.reference.t0_s + (m.reference.q_rad.len() - 1) as f64 * m.reference.dt_s;
-
-    let observe = |t: f64, x: &State, o: &Outputs, tracker: &mut Tracker, traj: &mut Option<Trajectory>| {
-        let com = criteria_com(e, o.kin.com);
-        let act_sq: f64 = (0..N_MUSCLES).map(|i| o.activation[i] * o.activation[i]).sum();
-        tracker.push(&Sample {
-            t,
-            com,
-            hip_y: o.kin.hip.y,
-            chair_fy: o.force_chair.y,
-            torque_muscle: o.torque_muscle,
-            torque_postural: o.torque_postural,
-            torque_impedance: o.torque_impedance,
-            torque_intrinsic: o.torque_intrinsic,
-            torque_tone: o.torque_tone,
-            qd: part(x, 1),
-            q_err: o.q_ref - part(x, 0),
-            in_reference: t <= reference_end_s,
-            activation_sq_sum: act_sq,
-            activation_max: o.activation.max(),
-            body_clearance: body_clearance(e, o),
-            postural_clipped: o.postural_clipped.iter().any(|c| *c),
-            floor_fy: o.force_floor.y,
-            cop_off_foot: !foot::on_foot(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor),
-            torque_foot: o.torque_foot,
-            chair_face_fx: knee_contact_torques(&m.chair, &e.chain, &o.kin).1,
-            range_excursion_rad: range_excursion(&m.resistance, &part(x, 0)),
-        });
-        if let Some(tr) = traj.as_mut() {
-            tr.push(t, x, o, floor_force(e, o), o.kin.com, foot::cop_x(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor));
-        }
-    };
 
     // Without short-circuits (a fold of `&`), so that the test of the 44 values vectorises.
     let valid = |x: &State| {
@@ -266,7 +276,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
         if n == steps {
             // The final state: evaluate once more for its outputs.
             if dispatch(e, &ctl, t, &x, &mut out, TimeInputs::ReuseAtSameTime, Fill::All).is_some() {
-                observe(t, &x, &out, &mut tracker, &mut traj);
+                observe(e, reference_end_s, t, &x, &out, &mut tracker, &mut traj);
             } else {
                 tracker.mark_diverged();
             }
@@ -285,14 +295,14 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
         });
         match next {
             Some(xn) => {
-                observe(t, &x, &out, &mut tracker, &mut traj);
+                observe(e, reference_end_s, t, &x, &out, &mut tracker, &mut traj);
                 if let (Some(d), Some(mem)) = (&e.stance, stance_memory.as_mut()) {
                     mem.record_input(d, &out.torque_postural, &out.activation);
                 }
                 n += 1;
                 t = t0 + n as f64 * h;
                 x = xn;
-                push_error(&mut ctl.delay, t, &x, Some(&end));
+                push_error(&m.reference, &mut ctl.delay, t, &x, Some(&end));
                 std::mem::swap(&mut out, &mut end);
                 let engage_after = tracker.success_time().map(|s| s + m.stance.engage_delay_s);
                 if e.stance.is_some() && ctl.stance.engaged_s.is_infinite() && engage_after.is_some_and(|a| t >= a) {

@@ -423,6 +423,7 @@ impl StanceMemory {
     }
 
     /// Record the measured state at the start of step n (time t0 + n·h).
+    #[inline(always)]
     pub fn record_state(&mut self, d: &StanceDesign, q: &Vec4, qd: &Vec4) {
         let slot = self.len % self.states.len();
         let dq = q - d.q_eq;
@@ -432,6 +433,7 @@ impl StanceMemory {
 
     /// Record the efference copy held over step n (the newest state's step): the postural
     /// torque applied plus the joint torques of the activations' deviation from the tone.
+    #[inline(always)]
     pub fn record_input(&mut self, d: &StanceDesign, postural: &Vec4, act: &Vec12) {
         let slot = (self.len - 1) % self.inputs.len();
         let mut w = *postural;

@@ -43,6 +43,7 @@ pub fn synergy_signal(syn: &Synergy, t: f64) -> f64 {
 
 /// Muscle activations at time t, eq. (16), clipped to the muscle law's [0, 1]; writes the
 /// synergy signals into `signals` (one per synergy).
+#[inline(always)]
 pub fn activations(synergies: &[Synergy], t: f64, signals: &mut [f64]) -> Vec12 {
     let mut m = Vec12::zeros();
     for (j, syn) in synergies.iter().enumerate() {
