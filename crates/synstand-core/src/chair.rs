@@ -49,8 +49,10 @@ pub fn chair_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, Vec2) {
 
 /// The chair's front face on the knee (issue 7): a standing body whose knee swings back to the
 /// seat's front edge (x = seat_x_max, below the seat height) meets the chair. A penalty
-/// spring–damper like the seat's, horizontal only: F_x = max(0, k (x_edge − x_knee) − c ẋ_knee)
-/// while the knee is inside the chair's block. Returns (joint torques, F_x).
+/// spring–damper like the seat's, horizontal only, with the face's own k_f and c_f
+/// (`chair.face_stiffness_npm`, `chair.face_damping_nspm`):
+/// F_x = max(0, k_f (x_edge − x_knee) − c_f ẋ_knee) while the knee is inside the chair's block.
+/// Returns (joint torques, F_x).
 #[inline(always)]
 pub fn knee_contact_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, f64) {
     knee_contact(c, chain, k).unwrap_or((Vec4::zeros(), 0.0))
@@ -65,7 +67,7 @@ fn knee_contact(c: &Chair, chain: &Chain, k: &Kinematics) -> Option<(Vec4, f64)>
         return None;
     }
     let knee_vx = l0 * k.cos[0] * k.phid[0];
-    let fx = (c.stiffness_npm * (c.seat_x_max_m - knee.x) - c.damping_nspm * knee_vx).max(0.0);
+    let fx = (c.face_stiffness_npm * (c.seat_x_max_m - knee.x) - c.face_damping_nspm * knee_vx).max(0.0);
     // ∂knee/∂φ_shank = L_shank (cos φ, −sin φ), and φ_shank = θ_ankle.
     Some((Vec4::new(l0 * k.cos[0] * fx, 0.0, 0.0, 0.0), fx))
 }

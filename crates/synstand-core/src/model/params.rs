@@ -106,6 +106,8 @@ impl Model {
         f("chair.friction_transition_mps", &mut c.friction_transition_mps, "m/s", 1e-4, 1.0);
         f("chair.seat_x_min_m", &mut c.seat_x_min_m, "m", -3.0, 3.0);
         f("chair.seat_x_max_m", &mut c.seat_x_max_m, "m", -3.0, 3.0);
+        f("chair.face_stiffness_npm", &mut c.face_stiffness_npm, "N/m", 0.0, 1e7);
+        f("chair.face_damping_nspm", &mut c.face_damping_nspm, "N*s/m", 0.0, 1e6);
         let ft = &mut self.foot;
         f("foot.heel_x_m", &mut ft.heel_x_m, "m", -0.5, 0.0);
         f("foot.toe_x_m", &mut ft.toe_x_m, "m", 0.0, 0.5);

@@ -179,10 +179,25 @@ pub struct Chair {
     /// v_t of the regularised Coulomb friction: the sliding speed at which it saturates.
     #[serde(default = "default_friction_transition_mps")]
     pub friction_transition_mps: f64,
+    /// The chair's front face on the knee (chair.rs `knee_contact`): its own penalty spring and
+    /// damper. Absent from a model file: the paper's seat values (10,000 N/m, 300 N·s/m), which
+    /// the face shared before it had its own.
+    #[serde(default = "default_face_stiffness_npm")]
+    pub face_stiffness_npm: f64,
+    #[serde(default = "default_face_damping_nspm")]
+    pub face_damping_nspm: f64,
 }
 
 fn default_friction_transition_mps() -> f64 {
     0.01
+}
+
+fn default_face_stiffness_npm() -> f64 {
+    10_000.0
+}
+
+fn default_face_damping_nspm() -> f64 {
+    300.0
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -255,3 +255,31 @@ fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
     let (_, depth) = deepest(1.0);
     assert!(depth.iter().cloned().fold(0.0, f64::max) > 0.3);
 }
+
+#[test]
+fn front_face_push_against_a_hand_calculation_with_its_own_constants() {
+    // The knee 3 cm behind the face (x_edge = −0.10 m), below the seat, moving back at
+    // L cos θ θ̇: F_x = k_f (x_edge − x_knee) − c_f ẋ_knee, τ_ankle = L cos θ F_x (chair.rs);
+    // the seat's own k and c play no part.
+    let mut m = Model::default();
+    m.chair.stiffness_npm = 1.0;
+    m.chair.damping_nspm = 1.0;
+    m.chair.face_stiffness_npm = 50_000.0;
+    m.chair.face_damping_nspm = 1_000.0;
+    let chain = Chain::new(&m);
+    let l = chain.length[0];
+    let theta = (-0.13f64 / l).asin();
+    let q = Vec4::new(theta, 1.6, 1.0, 0.0);
+    let qd = Vec4::new(-0.5, 0.0, 0.0, 0.0);
+    let k = chain.kinematics(&q, &qd);
+    let (tau, fx) = synstand_core::chair::knee_contact_torques(&m.chair, &chain, &k);
+    let knee_vx = l * theta.cos() * -0.5;
+    let expect = 50_000.0 * (-0.10 - l * theta.sin()) - 1_000.0 * knee_vx;
+    assert!((expect - (1500.0 + 1000.0 * 0.5 * l * theta.cos())).abs() < 1e-9, "hand value {expect}");
+    assert!((fx - expect).abs() < 1e-9 * expect, "F_x {fx} against {expect}");
+    assert_eq!(tau.fixed_rows::<3>(1).into_owned(), nalgebra::Vector3::zeros());
+    assert!((tau[0] - l * theta.cos() * fx).abs() < 1e-9 * fx);
+    // Moving out of the face faster than the spring pushes: no pull (F_x ≥ 0).
+    let k_out = chain.kinematics(&q, &Vec4::new(10.0, 0.0, 0.0, 0.0));
+    assert_eq!(synstand_core::chair::knee_contact_torques(&m.chair, &chain, &k_out).1, 0.0);
+}
