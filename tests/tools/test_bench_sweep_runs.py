@@ -26,5 +26,11 @@ def test_bench_sweep_runs_to_the_end_on_a_tiny_grid() -> None:
     )
     assert p.returncode == 0, p.stderr[-2000:]
     # Every section printed: both thread counts, the scaling line and the RSS run.
-    for line in ("1 thread: 4 full 3 s simulations", "2 threads: 4 full 3 s simulations", "1 → 2 threads:", "peak RSS"):
+    expected = (
+        "1 thread: 4 full 3 s simulations",
+        "2 threads: 4 full 3 s simulations",
+        "1 → 2 threads:",
+        "peak RSS",
+    )
+    for line in expected:
         assert line in p.stdout, f"missing {line!r} in the benchmark's output"
