@@ -18,7 +18,9 @@ from synstand.study import calibrate as rule
 pytestmark = pytest.mark.slow
 
 #: A tiny search (for the tests, not for conclusions): two bodies, a few candidates.
-TINY = rule.Settings(generations=2, population=4, ensemble=((), (("muscle_law.strength_scale", 0.95),)))
+TINY = rule.Settings(
+    generations=2, population=4, restarts=1, ensemble=((), (("muscle_law.strength_scale", 0.95),))
+)
 
 
 def test_the_rule_reads_no_onset_shift(model: synstand.Model) -> None:
@@ -79,6 +81,29 @@ def test_same_seed_same_bytes_and_resume(model: synstand.Model, tmp_path: Path) 
         rule.calibrate(model, TINY, checkpoint=ckpt2, progress=stop_after_first)
     resumed = rule.calibrate(model, TINY, checkpoint=ckpt2)
     assert resumed.values == a.values and resumed.cost == a.cost
+
+
+def test_restarts_keep_the_lowest_cost_of_independent_searches(model: synstand.Model, tmp_path: Path) -> None:
+    """H22: `restarts` searches at seeds S, S + 1, … are the single searches at those seeds, and
+    the rule keeps the cheapest; each search resumes from its own checkpoint."""
+    singles = [rule.calibrate(model, replace(TINY, seed=seed)) for seed in (3, 4, 5)]
+    seen: list[tuple[int, int]] = []
+    best = rule.calibrate(
+        model,
+        replace(TINY, seed=3, restarts=3),
+        checkpoint=tmp_path / "c.pkl",
+        progress=lambda g, n, _b: seen.append((g, n)),
+    )
+    cheapest = min(singles, key=lambda r: r.cost)  # `min` keeps the first of equal costs
+    assert (best.values, best.cost, best.seed) == (cheapest.values, cheapest.cost, cheapest.seed)
+    assert [r.seed for r in singles] == [3, 4, 5]
+    assert seen == [(g, 6) for g in range(1, 7)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.seed3.pkl", "c.seed4.pkl", "c.seed5.pkl"]
+    # A single search's checkpoint is valid whatever the number of restarts.
+    again = rule.calibrate(model, replace(TINY, seed=4), checkpoint=tmp_path / "c.seed4.pkl")
+    assert (again.values, again.cost) == (singles[1].values, singles[1].cost)
+    with pytest.raises(synstand.SynstandError, match="restarts = 0"):
+        rule.calibrate(model, replace(TINY, restarts=0))
 
 
 def test_written_file_loads_as_the_found_set(model: synstand.Model, tmp_path: Path) -> None:

@@ -413,6 +413,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--trials", type=int, default=17, help="reference subject trials for the extraction")
     ap.add_argument("--restarts", type=int, default=10, help="NMF restarts of the extraction")
     ap.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="the calibration rule's search state (step 10), one file per search "
+        "(STEM.seedS.SUFFIX); an existing one is resumed",
+    )
+    ap.add_argument(
         "--rederive",
         action="store_true",
         help="also re-derive the fixed inputs (reference motion, torque-aware refit, variant "
@@ -457,7 +464,7 @@ def main(argv: list[str] | None = None) -> None:
     # model's nominal set (synstand.study.calibrate; docs/calibration.md).
     start = Model.from_toml(out / "default.toml").with_synergies(out / "extracted_synergies.toml")
     settings = rule.Settings(seed=args.seed)
-    res = rule.calibrate(start, settings, threads=2)
+    res = rule.calibrate(start, settings, threads=2, checkpoint=args.checkpoint)
     rule.write(out / "nominal_synergies.toml", start, res, settings, "models/extracted_synergies.toml")
     update_hashes(out / "default.toml")
     print(f"wrote {out / 'nominal_synergies.toml'} (the calibration rule, cost {res.cost:.2f})")

@@ -41,12 +41,20 @@ def register(group: click.Group) -> None:
         show_default=True,
         help="CMA-ES generations",
     )
+    @click.option(
+        "--restarts",
+        type=click.IntRange(1, 100),
+        default=rule.Settings.restarts,
+        show_default=True,
+        help="independent CMA-ES searches (seeds SEED, SEED+1, …); the lowest cost is kept",
+    )
     @THREADS_OPTION
     @click.option(
         "--checkpoint",
         type=click.Path(dir_okay=False, path_type=Path),
         default=None,
-        help="search state saved after every generation; an existing one is resumed",
+        help="search state saved after every generation; an existing one is resumed "
+        "(with --restarts > 1, one file per search: STEM.seedS.SUFFIX)",
     )
     @FORCE_OPTION
     def calibrate_cmd(
@@ -55,6 +63,7 @@ def register(group: click.Group) -> None:
         out: Path,
         seed: int,
         generations: int,
+        restarts: int,
         threads: int,
         checkpoint: Path | None,
         force: bool,
@@ -66,9 +75,9 @@ def register(group: click.Group) -> None:
         model = load_model(model_path)
         if synergies_path:
             model = model.with_synergies(synergies_path)
-        settings = rule.Settings(generations=generations, seed=seed)
+        settings = rule.Settings(generations=generations, seed=seed, restarts=restarts)
         with progress_bar() as prog:
-            task = prog.add_task("calibrate (CMA-ES generations)", total=generations)
+            task = prog.add_task("calibrate (CMA-ES generations)", total=restarts * generations)
             res = rule.calibrate(
                 model,
                 settings,
@@ -78,4 +87,6 @@ def register(group: click.Group) -> None:
             )
         start = synergies_path or "the model's own synergies"
         rule.write(out, model, res, settings, start)
-        Console().print(f"{out}: cost {res.cost:.2f} (generation {res.generation + 1} of {generations})")
+        Console().print(
+            f"{out}: cost {res.cost:.2f} (seed {res.seed}, generation {res.generation + 1} of {generations})"
+        )

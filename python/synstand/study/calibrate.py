@@ -23,6 +23,8 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   fixed population, the start set's own cost as the first best; each generation's candidates ×
   scenarios run on the parallel sweep engine (bitwise deterministic whatever the thread count),
   so a seed gives the same bytes. A checkpoint after every generation makes it restartable.
+  `restarts` independent searches (seeds S, S + 1, …) from the same start, the lowest cost kept
+  (docs/calibration.md H22: one search ends in one of several basins, H20–H21).
 
 The choices and the dated log of any change to the rule: docs/calibration.md.
 """
@@ -32,7 +34,7 @@ from __future__ import annotations
 import math
 import pickle
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +60,9 @@ class Settings:
 
     generations: int = 200
     population: int = 16
+    #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
+    #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
+    restarts: int = 1
     sigma0: float = 0.05
     gene_bound: float = 3.0
     seed: int = 0
@@ -100,6 +105,7 @@ class Result:
     generation: int
     genes: list[float]
     history: list[tuple[int, float, float]] = field(default_factory=list)  # (gen, best, median)
+    seed: int = 0  # of the search that found it
 
 
 class Genome:
@@ -220,16 +226,50 @@ def calibrate(
     progress: Callable[[int, int, float], None] | None = None,
 ) -> Result:
     """Run the rule from `model`'s synergies (the start set). `progress(gen, total, best)` is
-    called after each generation. With `checkpoint`, the search state is saved after every
-    generation and a run resumes from it (same settings and model required)."""
-    s = settings
+    called after each generation (counted over all `settings.restarts` searches). With
+    `checkpoint`, the search state is saved after every generation and a run resumes from it
+    (same settings and model required); with several restarts each search has its own file,
+    `<stem>.seed<S><suffix>` beside it."""
+    if settings.restarts < 1:
+        raise _core.SynstandError(f"restarts = {settings.restarts}: allowed is an integer ≥ 1 (searches)")
+    total = settings.restarts * settings.generations
+    best: Result | None = None
+    for k in range(settings.restarts):
+        one = replace(settings, seed=settings.seed + k, restarts=1)
+        path = checkpoint
+        if checkpoint is not None and settings.restarts > 1:
+            path = checkpoint.with_name(f"{checkpoint.stem}.seed{one.seed}{checkpoint.suffix}")
+        done = k * settings.generations
+        found = best.cost if best is not None else math.inf
+
+        def step(gen: int, _n: int, cost: float, done: int = done, found: float = found) -> None:
+            if progress is not None:
+                progress(done + gen, total, min(cost, found))
+
+        res = _search(model, one, threads, path, step)
+        if best is None or res.cost < best.cost:
+            best = res
+    assert best is not None
+    return best
+
+
+def _search(
+    model: Model,
+    s: Settings,
+    threads: int,
+    checkpoint: Path | None,
+    progress: Callable[[int, int, float], None],
+) -> Result:
+    """One CMA-ES search of the rule, seed `s.seed`."""
     base = model.replace({"outcome.early_stop": True})
     genome = Genome(base)
     scen = scenarios(base, s)
     n_bodies = len(s.ensemble)
     paths = list(genome.values(np.zeros(genome.dim)).keys())
     # The checkpoint belongs to this search: these settings, this start set and this body.
-    key = (asdict(s), genome.start, [(path, value) for path, value, *_ in base.params()])
+    # (`restarts` is not part of one search: a search's checkpoint is valid whatever their number.)
+    search_settings = {k: v for k, v in asdict(s).items() if k != "restarts"}
+    key = (search_settings, genome.start, [(path, value) for path, value, *_ in base.params()])
     horizon = base.get("simulation.duration_s")
     # Every scenario is a set of parameter changes: one sweep of candidates × scenarios, with the
     # changed parameters as columns (so both threads stay busy while short runs end early).
@@ -275,22 +315,23 @@ def calibrate(
         }
         es = cma.CMAEvolutionStrategy(x0, s.sigma0, opts)
         # The start set is the first best: the result is never worse than where the search starts.
-        best = Result(genome.values(x0), evaluate([x0])[0], -1, [0.0] * genome.dim)
+        best = Result(genome.values(x0), evaluate([x0])[0], -1, [0.0] * genome.dim, seed=s.seed)
         gen0 = 0
     else:
         es, best, gen0 = state
+        best.seed = s.seed  # (the key holds the seed; files before H22 have no field for it)
     for gen in range(gen0, s.generations):
         xs = es.ask()
         costs = evaluate(xs)
         es.tell(xs, costs)
         i = int(np.argmin(costs))
         if costs[i] < best.cost:
-            best = Result(genome.values(xs[i]), float(costs[i]), gen, [float(v) for v in xs[i]], best.history)
+            genes = [float(v) for v in xs[i]]
+            best = Result(genome.values(xs[i]), float(costs[i]), gen, genes, best.history, s.seed)
         best.history.append((gen, float(min(costs)), float(np.median(costs))))
         if checkpoint is not None:
             _save_checkpoint(checkpoint, key, es, best, gen + 1)
-        if progress is not None:
-            progress(gen + 1, s.generations, best.cost)
+        progress(gen + 1, s.generations, best.cost)
     return best
 
 
@@ -333,6 +374,6 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
             "blind_to_the_onset_experiment": True,
         },
         "settings": settings_table,
-        "result": {"cost": result.cost, "best_generation": result.generation},
+        "result": {"cost": result.cost, "best_generation": result.generation, "seed": result.seed},
     }
     return write_synergy_toml(path, w, patterns, prov, min_weight=1e-12)
