@@ -4,7 +4,7 @@
 Reports the wall time, the time per generation and the simulated seconds per wall second, with the
 CPU model and thread count; the result's cost shows it is the same search as `make nominal`'s.
 
-    python benchmarks/bench_calibrate.py [--generations 200] [--threads 2]
+    python benchmarks/bench_calibrate.py [--generations 200] [--restarts N] [--threads 2]
 """
 
 from __future__ import annotations
@@ -26,23 +26,25 @@ def main() -> None:
     """Time one calibration."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--generations", type=int, default=rule.Settings.generations)
+    ap.add_argument("--restarts", type=int, default=rule.Settings.restarts, help="independent searches")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     start = synstand.Model.default().with_synergies(START)
-    settings = rule.Settings(generations=args.generations)
+    settings = rule.Settings(generations=args.generations, restarts=args.restarts)
     runs_per_candidate = len(rule.scenarios(start, settings)) + len(rule.success_pushes(settings))
     runs_per_gen = settings.population * runs_per_candidate
     t0 = time.perf_counter()
     res = rule.calibrate(start, settings, threads=args.threads)
     wall = time.perf_counter() - t0
     horizon = start.get("simulation.duration_s")
-    sim_rate = args.generations * runs_per_gen * horizon / wall
+    gens = args.generations * args.restarts
+    sim_rate = gens * runs_per_gen * horizon / wall
     print(f"CPU: {cpu_model()} ({os.cpu_count()} logical), {args.threads} threads")
     print(
-        f"calibrate: {args.generations} generations × {runs_per_gen} runs of ≤ {horizon:g} s in {wall:.1f} s "
-        f"({wall / args.generations:.2f} s per generation; {sim_rate:.0f} simulated s "
+        f"calibrate: {args.restarts} × {args.generations} generations × {runs_per_gen} runs "
+        f"of ≤ {horizon:g} s in {wall:.1f} s ({wall / gens:.2f} s per generation; {sim_rate:.0f} simulated s "
         f"per wall s at most, early stop shortens runs); cost {res.cost:.4f} "
-        f"(generation {res.generation + 1})"
+        f"(seed {res.seed}, generation {res.generation + 1})"
     )
 
 
