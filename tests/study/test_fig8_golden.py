@@ -11,17 +11,18 @@ import pytest
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.9 (the feet stand on the floor, in the body and
-#: in the stance stage's internal model; models/nominal_synergies.toml of the calibration rule with
-#: its joint-speed and chair-face terms, docs/calibration.md H17, H18; engine 0.6's is the
-#: pinned_feet variant's, engine 0.5's the per_joint_pd variant's, engine 0.4's the linear_stance
-#: variant's, engine 0.3's the yield_brake variant's).
+#: δ3 (s) → (label, strategy, stays_up): engine 0.10 (engine 0.9's body and controllers;
+#: models/nominal_synergies.toml of the calibration rule as the best of three searches,
+#: docs/calibration.md H22; engine 0.9's set was its seed-0 search alone: fell_backward,
+#: unable_to_lift, stabilisation ×2, fell_forward; engine 0.6's is the pinned_feet variant's,
+#: engine 0.5's the per_joint_pd variant's, engine 0.4's the linear_stance variant's, engine 0.3's
+#: the yield_brake variant's).
 GOLDEN = {
-    -0.10: ("fell_backward", "none", False),
-    -0.05: ("unable_to_lift", "none", False),
+    -0.10: ("unable_to_lift", "none", False),
+    -0.05: ("stood_up", "momentum", True),
     0.0: ("stood_up", "stabilisation", True),
     0.05: ("stood_up", "stabilisation", True),
-    0.10: ("fell_forward", "none", False),
+    0.10: ("stood_up", "stabilisation", True),
 }
 
 
@@ -32,14 +33,15 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
     assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN[shift_s]
 
 
-def test_minus_100_ms_reaches_eta_and_falls_back_as_with_pinned_feet(model: synstand.Model) -> None:
-    """The paper's −100 ms never reaches η. The default's (engine 0.9) does, and falls backward;
-    the pinned_feet variant's (engine 0.6) reaches η too, and falls after its success (a missed
-    claim, pinned)."""
+def test_minus_100_ms_never_reaches_eta_and_pinned_feet_reach_it(model: synstand.Model) -> None:
+    """The paper's −100 ms never reaches η, and the default's (engine 0.10) neither; the
+    pinned_feet variant's (engine 0.6) reaches η and falls after its success (a missed claim,
+    pinned)."""
     eta = model.get("outcome.height_threshold_m")
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
-    assert r.outcome.label == "fell_backward"
-    assert np.isfinite(r.outcome.metrics["time_com_reaches_eta_s"])
+    assert r.outcome.label == "unable_to_lift"
+    assert r.outcome.metrics["max_com_height_m"] < eta
+    assert not np.isfinite(r.outcome.metrics["time_com_reaches_eta_s"])
     pinned = synstand.Model.variant("pinned_feet")
     r = synstand.simulate(pinned, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
     assert r.outcome.metrics["max_com_height_m"] >= eta

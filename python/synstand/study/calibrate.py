@@ -62,7 +62,7 @@ class Settings:
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
     #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
-    restarts: int = 1
+    restarts: int = 3
     sigma0: float = 0.05
     gene_bound: float = 3.0
     seed: int = 0
@@ -320,6 +320,7 @@ def _search(
     else:
         es, best, gen0 = state
         best.seed = s.seed  # (the key holds the seed; files before H22 have no field for it)
+        progress(gen0, s.generations, best.cost)  # where the resumed search stands
     for gen in range(gen0, s.generations):
         xs = es.ask()
         costs = evaluate(xs)

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "0f35e14f1809ce350125dab50169ed4f0fa2274a0f54b5700e0a6a05707c4c27";
+const PINNED: &str = "0d3d645469029b1b9ff9651c12dd000ab72708cd822c35352d666fe4ce6c1ab4";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {
