@@ -12,8 +12,11 @@ from synstand.study import boundaries as B
 
 
 def test_boundaries_bracket_real_changes_and_match_a_scan(model: synstand.Model) -> None:
-    found = B.find(model, lo_s=-0.15, hi_s=0.15)
-    assert found == B.find(model, lo_s=-0.15, hi_s=0.15), "not deterministic"
+    """On a coarse grid as fine as the scan's the bisection finds every change the scan sees. (The
+    default 5 ms grid misses a class narrower than its cell, as `find` says: on engine 0.10 the
+    default stands by momentum in a 0.85 ms window at δ3 ≈ −86 ms that only a finer grid sees.)"""
+    found = B.find(model, lo_s=-0.15, hi_s=0.15, coarse_step_s=0.001)
+    assert found == B.find(model, lo_s=-0.15, hi_s=0.15, coarse_step_s=0.001), "not deterministic"
     assert found, "the default model has boundaries along δ3"
     for b in found:
         assert 0 < b.above_s - b.below_s <= 0.0005 + 1e-12
@@ -31,6 +34,9 @@ def test_boundaries_bracket_real_changes_and_match_a_scan(model: synstand.Model)
         assert b.below_s <= hi + 1e-12 and b.above_s >= lo - 1e-12, (lo, hi, b)
     m = B.margins(found)
     assert set(m) == set(B.PAPER_POINTS_S) and all(v >= 0 for v in m.values())
+    # The default coarse grid finds a subset of these boundaries, each within the same bracket.
+    coarse = B.find(model, lo_s=-0.15, hi_s=0.15)
+    assert coarse and all(any(abs(c.at_s - f.at_s) <= 0.0005 for f in found) for c in coarse)
 
 
 def test_bad_ranges_are_refused(model: synstand.Model) -> None:

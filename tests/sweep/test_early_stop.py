@@ -55,16 +55,18 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
         assert (stops == "unrecoverable_exit").any(), path.stem
 
 
-def test_recovering_run_is_not_stopped() -> None:
-    """A run that leaves the support area and still stands up: point 149 of random_onsets_sobol,
-    which leaves the feet at 1.44 s, succeeds at 1.95 s and stays up on the engine-0.9 default, one
-    of 412 runs that stand up after an exit in the bundled sweeps (390 in onset_amplitude_s2_s3, 22
-    in random_onsets_sobol, none in elderly or onset_d1_d3 on engine 0.9; engine 0.8: point 2154 of
-    elderly; engine 0.7: point 205 of onset_d1_d3; engine 0.6: point 43227 of
-    onset_amplitude_s2_s3; engine 0.5: point 800 of onset_d1_d3; engine 0.4: point 2659 of elderly;
-    engine 0.3: point 40 of onset_d1_d3)."""
-    spec = load_spec(next(p for p in SWEEPS if p.stem == "random_onsets_sobol"))
-    idx = np.array([149], dtype=np.uint64)
+@pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 112), ("onset_amplitude_s2_s3", 17650)])
+def test_recovering_run_is_not_stopped(sweep: str, point: int) -> None:
+    """Runs that leave the support area and still stand up, the two that fall out and down the
+    longest before they come back (engine 0.10: 132 ms and 120 ms, behind the heels, sinking back
+    towards the seat; the next longest of the 247 such runs in the bundled sweeps, 44 ms): the
+    hold of 50 ms of engines ≤ 0.9 stopped both as falls. Point 112 of random_onsets_sobol leaves
+    the feet at 1.55 s and succeeds at 2.08 s. (Engine 0.9: point 149 of random_onsets_sobol;
+    engine 0.8: point 2154 of elderly; engine 0.7: point 205 of onset_d1_d3; engine 0.6: point
+    43227 of onset_amplitude_s2_s3; engine 0.5: point 800 of onset_d1_d3; engine 0.4: point 2659
+    of elderly; engine 0.3: point 40 of onset_d1_d3.)"""
+    spec = load_spec(next(p for p in SWEEPS if p.stem == sweep))
+    idx = np.array([point], dtype=np.uint64)
     full = _run(spec, {}, idx)
     early = _run(spec, EARLY_STOP_SWITCHES, idx)
     assert np.isfinite(full["metrics"][0, METRICS.index("exit_time_s")])

@@ -188,7 +188,11 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
 pub const N_METRICS: usize = 55;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
-pub const NO_RECOVERY_HOLD_S: f64 = 0.05;
+/// Engine 0.10's recovering runs of the bundled sweeps fall out and down for up to 132 ms before
+/// they come back (point 112 of random_onsets_sobol: the body sinks back towards the seat behind
+/// the heels and rises again), so 50 ms (engines ≤ 0.9) stopped two of them as falls; 0.25 s
+/// keeps a margin of 1.9× over the longest measured (docs/sweeps.md).
+pub const NO_RECOVERY_HOLD_S: f64 = 0.25;
 
 /// After success, stance metrics skip this long (the settling of the rise itself).
 pub const STANCE_SETTLE_S: f64 = 1.0;

@@ -47,7 +47,7 @@ def register(group: click.Group) -> None:
         "--rederive",
         is_flag=True,
         help="also run the body members (mass, f_max, chair, SRS) with synergies re-derived by "
-        "`synstand calibrate` (≈ 3–5 min each on 2 cores; checkpointed in OUT/rederive/)",
+        "`synstand calibrate` (three searches, ≈ 20 min each on 2 cores; checkpointed in OUT/rederive/)",
     )
     @click.option(
         "--start",
