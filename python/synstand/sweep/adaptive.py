@@ -31,6 +31,19 @@ lies on a boundary by construction; and it skips about half of the level-0 runs 
 crossing a cell leaves half its edges with agreeing ends). With `margin` ≥ 1 every point of an
 active level-0 cell is run (rule 1's behaviour at that level).
 
+Rule 3 (margin 0) adds two things at the last step. *In-face agreement*: a point on a face of
+dimension k ≥ 2 whose vertices differ waits for the points of that face's (k − 1)-faces and is
+filled, not run, when its 2k neighbours inside the face (± 1 on each axis it lies off the level-1
+lattice on), run or filled, are all of one class and one of them ran (`last_level_class`): if its
+class is wrong it has a run neighbour of another class, so it lies on a boundary. *Trace*: when
+the refinement needs nothing more, a point not run whose fill a run neighbour p (± 1 on one axis
+a) contradicts is run, unless a straight interface explains it: on some other axis b, p ± e_b
+are of p's class and the point's own ± e_b neighbours of its fill (`trace`). Repeated to the
+fixed point (each traced point may reopen the coarser cells holding it), this follows a feature
+one fine cell wide that leaves a region through cells the lattice calls uniform (no node of
+level ≥ 1 lies on it), which rule 2 fills over; at a staircase or a tip the trace also runs
+ordinary boundary points, which is its cost.
+
 Screening (`screen_dt_s`): the nodes first needed at level ≥ 1 run at that larger step; every
 screened node that is a corner of a mixed cell (a point near a boundary) is run again at the
 model's step, and the refinement is recomputed with that class, until nothing changes. Level 0
@@ -55,8 +68,11 @@ UNKNOWN = -1
 #: The refinement rule's version, stored in the design (`spec.ADAPTIVE_DEFAULTS`): a map
 #: started under another rule schedules other points, so it is a different sweep to resume.
 #: 1: mixed = corners differ; 2: mixed = the closed cell's known points differ, and at margin 0
-#: the last level runs only points on faces whose vertices differ.
-RULE = 2
+#: the last level runs only points on faces whose vertices differ; 3 (margin 0 only; margin ≥ 1
+#: schedules as rule 2): a point on a face of dimension ≥ 2 whose neighbours in the face agree is
+#: filled, not run, and a fill that a run neighbour contradicts (no straight interface explaining
+#: it) is run (`trace`).
+RULE = 3
 
 
 def class_codes(df: pl.DataFrame) -> np.ndarray:
@@ -148,6 +164,69 @@ def face_class(lat: Lattice, cls: np.ndarray, level: int) -> np.ndarray:
     return out
 
 
+def _shift(a: np.ndarray, axis: int, s: int, outside: int | bool) -> np.ndarray:
+    """out[q] = a[q + s·e_axis] (s = ±1), `outside` where that leaves the grid."""
+    out = np.full(a.shape, outside, dtype=a.dtype)
+    n = a.shape[axis]
+    src: list[slice] = [slice(None)] * a.ndim
+    dst: list[slice] = [slice(None)] * a.ndim
+    src[axis], dst[axis] = (slice(1, None), slice(0, n - 1)) if s > 0 else (slice(0, n - 1), slice(1, None))
+    out[tuple(dst)] = a[tuple(src)]
+    return out
+
+
+def _off_lattice(lat: Lattice, level: int = 1) -> list[np.ndarray]:
+    """Per axis, whether a fine point lies off the lattice of `level` on that axis (an array
+    broadcastable to the grid: the axis's length there, 1 elsewhere)."""
+    out = []
+    for a, (nd, n) in enumerate(zip(lat.nodes(level), lat.shape)):
+        sh = [1] * len(lat.shape)
+        sh[a] = n
+        out.append(~np.isin(np.arange(n), nd).reshape(sh))
+    return out
+
+
+def last_level_class(lat: Lattice, cls: np.ndarray) -> np.ndarray:
+    """Per fine point: its class if run; else the class of the vertices of the smallest face of
+    the level-1 lattice holding it if they agree (`face_class`); else, for a point on a face of
+    dimension k ≥ 2 (k = 2 … d in turn), the class of its 2k neighbours inside that face (± 1 on
+    each axis it lies off the lattice on) if they are all known (run or decided so) and of one
+    class and at least one of them ran (rule 3); else UNKNOWN."""
+    out = cls.copy()
+    if lat.top < 1:
+        return out
+    take = out == UNKNOWN
+    out[take] = face_class(lat, cls, 1)[take]
+    off = _off_lattice(lat)
+    k = sum(np.broadcast_to(o, lat.shape).astype(np.int64) for o in off)
+    for dim in range(2, len(lat.shape) + 1):
+        cand = (out == UNKNOWN) & (k == dim)
+        if not cand.any():
+            continue
+        val = np.full(lat.shape, UNKNOWN, dtype=np.int64)
+        agree = np.ones(lat.shape, dtype=bool)
+        ran = np.zeros(lat.shape, dtype=bool)
+        for a, o in enumerate(off):
+            for s in (-1, 1):
+                v = _shift(out, a, s, UNKNOWN)
+                val = np.where(o & (val == UNKNOWN), v, val)
+                agree &= ~o | ((v != UNKNOWN) & (v == val))
+                ran |= o & (_shift(cls, a, s, UNKNOWN) != UNKNOWN)
+        take = cand & agree & ran
+        out[take] = val[take]
+    return out
+
+
+def _in_face_neighbours_known(lat: Lattice, dec: np.ndarray) -> np.ndarray:
+    """Per fine point: whether its neighbours inside its level-1 face (± 1 on each axis it lies off
+    the lattice on) are all decided (run, or filled by `last_level_class`)."""
+    ok = np.ones(lat.shape, dtype=bool)
+    for a, o in enumerate(_off_lattice(lat)):
+        for s in (-1, 1):
+            ok &= ~o | (_shift(dec, a, s, UNKNOWN) != UNKNOWN)
+    return ok
+
+
 def _cell_to_nodes(cells: np.ndarray) -> np.ndarray:
     """Nodes that are a corner of a marked cell (the node array's shape: cells + 1 per axis)."""
     nodes = np.zeros(tuple(n + 1 for n in cells.shape), dtype=bool)
@@ -192,7 +271,9 @@ def refine(lat: Lattice, cls: np.ndarray, margin: int) -> Refinement:
         # margin 0, only those whose level-1 face has vertices of more than one class).
         want = _cell_to_nodes(active & ~known) & (c == UNKNOWN)
         if level == 0 and margin == 0:
-            want &= face_class(lat, cls, 1) == UNKNOWN
+            if lat.top >= 1:  # rule 3: a point of a k-face (k ≥ 2) after that face's (k − 1)-faces
+                dec = last_level_class(lat, cls)
+                want &= (dec == UNKNOWN) & _in_face_neighbours_known(lat, dec)
         sub = need[ix]
         sub[want & (sub < 0)] = level
         need[ix] = sub
@@ -211,14 +292,17 @@ def refine(lat: Lattice, cls: np.ndarray, margin: int) -> Refinement:
     return Refinement(need, near, mixed_count)
 
 
-def fill(lat: Lattice, cls: np.ndarray) -> np.ndarray:
+def fill(lat: Lattice, cls: np.ndarray, rule: int = RULE) -> np.ndarray:
     """Every fine point's class: its own if run, else that of the vertices of the smallest face of
-    the level-1 lattice holding it if they agree (`face_class`), else that of the smallest cell
-    of level ≥ 2 holding it whose corners are all known and of one class (UNKNOWN if none)."""
+    the level-1 lattice holding it if they agree (`face_class`; from rule 3 on, also the in-face
+    neighbours of `last_level_class`), else that of the smallest cell of level ≥ 2 holding it
+    whose corners are all known and of one class (UNKNOWN if none). `rule`: the map's rule (a
+    rule-2 map ran every point that in-face agreement would fill, so both give its fill)."""
     out = cls.copy()
     if lat.top >= 1:
         take = out == UNKNOWN
-        out[take] = face_class(lat, cls, 1)[take]
+        last = last_level_class(lat, cls) if rule >= 3 else face_class(lat, cls, 1)
+        out[take] = last[take]
     for level in range(2, lat.top + 1):
         if not (out == UNKNOWN).any():
             break
@@ -235,6 +319,33 @@ def fill(lat: Lattice, cls: np.ndarray) -> np.ndarray:
         ix = np.ix_(*where)
         take = (out == UNKNOWN) & uniform[ix]
         out[take] = corners[0][ix][take]
+    return out
+
+
+def trace(lat: Lattice, cls: np.ndarray) -> np.ndarray:
+    """Rule 3: the points not run whose fill a run neighbour p = q ± e_a contradicts (p's class
+    differs from the fill of q), unless a straight interface explains it: on some other axis b,
+    p ± e_b are both of p's class and q ± e_b both of q's fill (all four in the grid)."""
+    full = fill(lat, cls)
+    out = np.zeros(lat.shape, dtype=bool)
+    unrun = (cls == UNKNOWN) & (full != UNKNOWN)
+    for a in range(cls.ndim):
+        for s in (-1, 1):
+            p = _shift(cls, a, s, UNKNOWN)
+            hit = unrun & (p != UNKNOWN) & (p != full)
+            if not hit.any():
+                continue
+            fp = _shift(full, a, s, UNKNOWN)
+            explained = np.zeros(lat.shape, dtype=bool)
+            for b in range(cls.ndim):
+                if b != a:
+                    explained |= (
+                        (_shift(fp, b, -1, UNKNOWN) == p)
+                        & (_shift(fp, b, 1, UNKNOWN) == p)
+                        & (_shift(full, b, -1, UNKNOWN) == full)
+                        & (_shift(full, b, 1, UNKNOWN) == full)
+                    )
+            out |= hit & ~explained
     return out
 
 
@@ -260,6 +371,8 @@ def schedule(lat: Lattice, margin: int, screening: bool, run: Callable[[Batch], 
         else:
             batches = [Batch(_flat(new), False)]
         batches = [b for b in batches if len(b.points)]
+        if not batches and margin == 0:  # rule 3: the refinement is done; trace its fills
+            batches = [b for b in [Batch(_flat(trace(lat, cls)), False)] if len(b.points)]
         if not batches:
             return cls
         for b in batches:

@@ -523,7 +523,7 @@ def load_filled(dir: str | Path) -> pl.DataFrame:
     lat = adaptive.Lattice.for_grid(shape, int(plan["design"]["coarse_step"]))
     cls = np.full(shape, adaptive.UNKNOWN, dtype=np.int64)
     cls.reshape(-1)[rows["point_index"].to_numpy().astype(np.int64)] = adaptive.class_codes(rows)
-    full = adaptive.fill(lat, cls).reshape(-1)
+    full = adaptive.fill(lat, cls, int(plan["design"].get("rule", 1))).reshape(-1)
     if (full == adaptive.UNKNOWN).any():
         raise SynstandError(f"{d}: the adaptive map is incomplete (resume it with `synstand sweep`)")
     ran = np.zeros(full.size, dtype=bool)
