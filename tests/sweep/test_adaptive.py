@@ -103,7 +103,8 @@ def test_a_tongue_crossing_a_coarse_edge_between_corners_of_one_class_is_refined
 def test_the_last_level_runs_only_points_on_faces_with_differing_vertices() -> None:
     """A straight boundary: a level-1 cell it crosses has edges with agreeing ends. At margin 0
     their midpoints are filled, not run (rule 1 ran every point of the cell), and the map is
-    still exact: a straight boundary has no feature between two fine cells."""
+    still exact: a straight boundary has no feature between two fine cells. Rule 3's trace runs
+    none of them either: on this boundary no run point contradicts a fill."""
     truth = (np.indices((65, 65)).sum(0) > 64).astype(np.int64)
     lat, full, runs = _map(truth, 16, 0)
     np.testing.assert_array_equal(full, truth)
@@ -123,6 +124,93 @@ def test_the_last_level_runs_only_points_on_faces_with_differing_vertices() -> N
     assert not (level0 & ~rule1).any()
     assert (adaptive.face_class(lat, cls, 1)[level0] == UNKNOWN).all()  # each one's vertices differ
     assert level0.sum() <= 0.75 * rule1.sum()
+
+
+def _fixed_point_without_trace(lat: Lattice, truth: np.ndarray) -> np.ndarray:
+    """The classes known when `refine` needs nothing more (where rule 3's trace starts)."""
+    cls = np.full(truth.shape, UNKNOWN, dtype=np.int64)
+    while True:
+        new = adaptive.refine(lat, cls, 0).need_level >= 0
+        if not new.any():
+            return cls
+        cls[new] = truth[new]
+
+
+def test_a_filament_one_cell_wide_is_traced_from_its_tip() -> None:
+    """A feature one fine cell wide on an odd row (no node of level ≥ 1 lies on it) that leaves
+    a tongue (rows 21..25, columns 41..48, of a half-plane from column 49) leftwards to column 5,
+    through coarse cells whose every known point is of the other class. The refinement alone
+    fills it over (onset_d1_d3's 26-cell miss on engine 0.10 is of this kind); rule 3's trace
+    starts at the tongue's corner (25, 41), whose row does not continue its class, and follows
+    the filament cell by cell to its end."""
+    truth = np.zeros((65, 65), dtype=np.int64)
+    truth[:, 49:] = 1
+    truth[21:26, 41:49] = 1
+    truth[25, 5:41] = 1
+    lat = Lattice.for_grid(truth.shape, 16)
+    before = adaptive.fill(lat, _fixed_point_without_trace(lat, truth))
+    assert (before[25, 5:41] != 1).sum() >= 30, "the refinement alone would see the filament"
+    _, full, runs = _map(truth, 16, 0)
+    np.testing.assert_array_equal(full, truth)
+    ran = np.concatenate([p for p, _ in runs])
+    assert len(np.unique(ran)) == len(ran)
+    assert len(ran) <= 0.15 * truth.size
+
+
+def test_a_straight_interface_explains_a_contradicted_fill() -> None:
+    """The trace's exception: a filled point next to a run point of another class is not run when
+    the boundary between them is straight on the other axis (both rows continue their classes);
+    at the ends of a run of the other class (a tip) it is."""
+    lat = Lattice.for_grid((9, 9), 4)  # levels 0..1: the level-1 nodes are the even indices
+    cls = np.full((9, 9), UNKNOWN, dtype=np.int64)
+    cls[np.ix_([0, 2, 4, 6, 8], [0, 2, 4, 6, 8])] = 0
+    cls[5, 2:7] = 1  # run, class 1, on the odd row 5; (4, 3), (4, 5), (6, 3), (6, 5) are filled 0
+    full = adaptive.fill(lat, cls)
+    assert (full[[4, 4, 6, 6], [3, 5, 3, 5]] == 0).all() and full[5, 1] == 0 and full[5, 7] == 0
+    t = adaptive.trace(lat, cls)
+    assert sorted(map(tuple, np.argwhere(t).tolist())) == [(5, 1), (5, 7)]
+
+
+def test_in_face_agreement_fills_a_centre_only_next_to_a_run_point() -> None:
+    """Rule 3: a cell centre (a point on a 2-face of the level-1 lattice) whose cell's corners
+    differ is filled when its four in-face neighbours agree and one of them ran; rule 2 (a map
+    begun under it) leaves it to its run, so its fill does not use the rule."""
+    lat = Lattice.for_grid((9, 9), 2)  # levels 0..1: the level-1 nodes are the even indices
+    assert lat.top == 1
+    cls = np.full((9, 9), UNKNOWN, dtype=np.int64)
+    cls[np.ix_([0, 2, 4, 6, 8], [0, 2, 4, 6, 8])] = 0
+    cls[2, 2] = 1  # the cell (0..2) × (0..2) has corners 0, 0, 0, 1
+    # (0, 1) and (1, 0) lie on edges whose ends are 0: face-filled with 0. (1, 2), (2, 1) not run yet:
+    assert adaptive.last_level_class(lat, cls)[1, 1] == UNKNOWN
+    cls[1, 2] = cls[2, 1] = 0
+    assert adaptive.last_level_class(lat, cls)[1, 1] == 0
+    assert adaptive.fill(lat, cls)[1, 1] == 0
+    assert adaptive.fill(lat, cls, rule=2)[1, 1] == UNKNOWN
+    cls[2, 1] = 1  # the in-face neighbours disagree: the centre must run
+    assert adaptive.last_level_class(lat, cls)[1, 1] == UNKNOWN
+    assert adaptive.refine(lat, cls, 0).need_level[1, 1] == 0
+
+
+def test_every_unrun_centre_has_agreeing_in_face_neighbours() -> None:
+    """On a curved map: the points on 2-faces that the last level did not run although their
+    cell's corners differ have four in-face neighbours of one class, one of them run (checked
+    here point by point), and the rule saves some runs."""
+    truth = _disc_and_plane((65, 65))
+    lat, full, runs = _map(truth, 16, 0)
+    cls = np.full(truth.shape, UNKNOWN, dtype=np.int64)
+    ran = np.concatenate([p for p, _ in runs]).astype(np.int64)
+    cls.reshape(-1)[ran] = truth.reshape(-1)[ran]
+    saved = 0
+    for i, j in np.argwhere((np.indices(truth.shape) % 2 == 1).all(0) & (cls == UNKNOWN)):
+        corners = {int(cls[i + a, j + b]) for a in (-1, 1) for b in (-1, 1)}
+        if len(corners) < 2 or UNKNOWN in corners:
+            continue
+        nb = [(i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)]
+        assert len({int(full[p]) for p in nb}) == 1, (i, j)
+        assert any(cls[p] != UNKNOWN for p in nb), (i, j)
+        assert full[i, j] == full[nb[0]]
+        saved += 1
+    assert saved > 0
 
 
 def test_lattices_are_nested_and_hold_both_ends() -> None:
