@@ -5,8 +5,8 @@ resolution, on any number of axes.
 The fine grid is the spec's cartesian product (the last axis fastest, as a grid sweep's point
 indices). Level L's lattice takes, on axis a, every 2^min(L, L_a)-th index and the last one
 (L_a: the axis's coarsest level). A *cell* of level L is the box between neighbouring lattice
-nodes; its 2^d corners are nodes. The refinement (rule 2), a pure function of the classes known
-so far:
+nodes; its 2^d corners are nodes. The refinement (rule 2; rule 3 adds to its last step, below),
+a pure function of the classes known so far:
 
 1. every node of the top level is run;
 2. a cell of level L whose corners are all known is *mixed* if the known points of the closed
