@@ -58,6 +58,18 @@ pub fn knee_contact_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, 
     knee_contact(c, chain, k).unwrap_or((Vec4::zeros(), 0.0))
 }
 
+/// How far the knee is inside the chair's block behind the front face, x_edge − x_knee (m; 0
+/// outside the block): what a face that holds must keep small (issue 11 item 4).
+#[inline(always)]
+pub fn knee_face_depth(c: &Chair, chain: &Chain, k: &Kinematics) -> f64 {
+    let l0 = chain.length[0];
+    let knee = chain.ankle + Vec2::new(l0 * k.sin[0], l0 * k.cos[0]);
+    if !c.enabled || knee.y >= c.height_m || knee.x >= c.seat_x_max_m || knee.x < c.seat_x_min_m {
+        return 0.0;
+    }
+    c.seat_x_max_m - knee.x
+}
+
 /// `knee_contact_torques` while the knee is inside the chair's block, else None.
 #[inline(always)]
 fn knee_contact(c: &Chair, chain: &Chain, k: &Kinematics) -> Option<(Vec4, f64)> {

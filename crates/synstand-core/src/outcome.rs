@@ -117,6 +117,8 @@ pub struct Sample {
     pub torque_foot: f64,
     /// The chair's front face's push on the knee (chair.rs), N.
     pub chair_face_fx: f64,
+    /// How far the knee is inside the chair behind its front face (`chair::knee_face_depth`), m.
+    pub knee_face_depth_m: f64,
     /// How far the joint furthest outside its range (`resistance.range_lo_rad` … `range_hi_rad`,
     /// where eq. (2)'s limit torque sets in) is beyond it, rad (0 inside every range).
     pub range_excursion_rad: f64,
@@ -184,8 +186,11 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     "rise_peak_chair_face_force_n",
     // How far a joint goes past its range in the rise (docs/calibration.md H19).
     "rise_peak_range_excursion_rad",
+    // The knee's deepest excursion into the chair behind its front face, the whole run (issue 11
+    // item 4: no point of the body inside the chair; docs/calibration.md H23).
+    "max_knee_face_depth_m",
 ];
-pub const N_METRICS: usize = 55;
+pub const N_METRICS: usize = 56;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 /// Engine 0.10's recovering runs of the bundled sweeps fall out and down for up to 132 ms before
@@ -263,6 +268,8 @@ pub struct Tracker {
     rise_peak_face_force: f64,
     /// The largest `Sample::range_excursion_rad` over the same span.
     rise_peak_excursion: f64,
+    /// The largest `Sample::knee_face_depth_m` of the run.
+    max_knee_face_depth: f64,
     stop: StopReason,
     /// Since when the CoM, after an exit before success, has been outside on the exit side,
     /// moving away and down (reset when any of these stops holding).
@@ -314,6 +321,7 @@ impl Tracker {
             rise_peak_speed: 0.0,
             rise_peak_face_force: 0.0,
             rise_peak_excursion: 0.0,
+            max_knee_face_depth: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
@@ -431,6 +439,7 @@ impl Tracker {
             self.tracking_sq += s.q_err.norm_squared() / 4.0 * dt;
             self.tracking_time += dt;
         }
+        self.max_knee_face_depth = self.max_knee_face_depth.max(s.knee_face_depth_m);
         let (lowest, in_chair) = s.body_clearance;
         self.min_body_y = self.min_body_y.min(lowest);
         if self.body_down.is_none() && (lowest < 0.0 || in_chair) {
@@ -586,6 +595,7 @@ impl Tracker {
         m[52] = self.rise_peak_speed;
         m[53] = self.rise_peak_face_force;
         m[54] = self.rise_peak_excursion;
+        m[55] = self.max_knee_face_depth;
         Outcome {
             label,
             strategy,

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "0d3d645469029b1b9ff9651c12dd000ab72708cd822c35352d666fe4ce6c1ab4";
+const PINNED: &str = "bb972b89367aa8925faf9be1e2f55cb802c572ba70125cb4da3246c6caede05c";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use synstand_core::chair::knee_contact_torques;
+use synstand_core::chair::{knee_contact_torques, knee_face_depth};
 use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
 use synstand_core::outcome::{Label, Outcome, Sample, Strategy, Tracker};
 use synstand_core::sim::simulate;
@@ -356,6 +356,41 @@ fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise(
         assert_eq!(face, by_hand, "face at {face_x_m:?}");
         if face_x_m.is_some() {
             assert!(face > 100.0, "the knee starts 2 cm inside the face ({face} N)");
+        }
+    }
+}
+
+/// `max_knee_face_depth_m` (docs/calibration.md H23) is the knee's deepest excursion behind the
+/// chair's front face over the whole recorded run, recomputed here from the recorded θ: by hand
+/// x_edge − x_knee, the knee at the ankle + L_shank (sin θ_ankle, cos θ_ankle), while it is below
+/// the seat and within the seat's span. On the nominal (never there) and on a chair whose front
+/// face stands 2 cm in front of the seated knee (so the knee starts inside the block).
+#[test]
+fn max_knee_face_depth_is_the_deepest_knee_inside_the_chair() {
+    for face_x_m in [None, Some(0.02)] {
+        let mut m = Model::default();
+        if let Some(x) = face_x_m {
+            m.set_param("chair.seat_x_max_m", x).unwrap();
+        }
+        let e = Engine::new(m);
+        let r = simulate(&e, None, true);
+        let tr = r.trajectory.unwrap();
+        let c = &e.model.chair;
+        let l0 = e.chain.length[0];
+        let by_hand = (0..tr.len()).fold(0.0, |a: f64, i| {
+            let th = tr.q[4 * i];
+            let (x, y) = (e.chain.ankle.x + l0 * th.sin(), e.chain.ankle.y + l0 * th.cos());
+            let inside = y < c.height_m && x < c.seat_x_max_m && x >= c.seat_x_min_m;
+            a.max(if inside { c.seat_x_max_m - x } else { 0.0 })
+        });
+        let depth = metric(&r.outcome, "max_knee_face_depth_m");
+        assert!((depth - by_hand).abs() <= 1e-12, "depth at {face_x_m:?}: {depth} against {by_hand}");
+        let q0 = Vec4::from_column_slice(&tr.q[..4]);
+        let at_start = knee_face_depth(c, &e.chain, &e.chain.kinematics(&q0, &Vec4::zeros()));
+        if face_x_m.is_some() {
+            assert!(at_start > 0.01 && depth >= at_start, "the knee starts inside ({at_start} m; deepest {depth} m)");
+        } else {
+            assert_eq!(depth, 0.0, "the nominal knee never reaches the face");
         }
     }
 }

@@ -1,0 +1,46 @@
+"""Issue 11 item 4 at the chair: no point of the body inside it (docs/calibration.md H20, H23).
+
+`max_knee_face_depth_m` is how far the knee gets behind the chair's front face, the whole run
+(its exactness against the recorded θ: crates/synstand-core/tests/engine/outcome_labels.rs).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import synstand
+
+#: The shifts whose knee swings back against the face (engine 0.10: 8–11 cm deep at 10 kN/m).
+SHIFTS_S = (-0.15, -0.125, -0.10, -0.075, 0.15)
+
+
+def _depths(model: synstand.Model) -> dict[float, float]:
+    out = {}
+    for d3 in SHIFTS_S:
+        o = synstand.simulate(model, onset_shifts_s={3: d3}, record=False).outcome
+        out[d3] = o.metrics["max_knee_face_depth_m"]
+    return out
+
+
+def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
+    """The face's law (chair.rs) at 1 MN/m and 3,000 N·s/m (H23): every knee that reaches it
+    stays within the floor's 1 cm, and some reach it (the test checks something)."""
+    stiff = synstand.Model.default().replace({"chair.face_stiffness_npm": 1e6, "chair.face_damping_nspm": 3000.0})
+    depths = _depths(stiff)
+    assert max(depths.values()) <= 0.01, depths
+    assert any(v > 0.0 for v in depths.values()), depths
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "known gap (issue 11 item 4, docs/calibration.md H23): the default's front face is the "
+        "seat's 10 kN/m, and the knee sinks up to 10.8 cm into it (δ3 = -150 ms); a face that "
+        "holds it (1 MN/m) turns those runs into rises wedged on the shins, and the rule's three "
+        "searches on that body end at costs 100-109 against the shipped set's 52.10 there"
+    ),
+)
+def test_the_default_keeps_the_knee_out_of_the_chair() -> None:
+    """Issue 11 item 4 on the default model: no knee more than 1 cm inside the chair."""
+    depths = _depths(synstand.Model.default())
+    assert max(depths.values()) <= 0.01, depths
