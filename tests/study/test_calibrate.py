@@ -161,3 +161,31 @@ def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) 
         extra = _nominal_cost(model, "rise_peak_range_excursion_rad", 0.2, s)
         base = _nominal_cost(model, "rise_peak_range_excursion_rad", 0.0, s)
         assert extra - base == pytest.approx(0.2 * s.range_excursion_weight_per_rad, abs=1e-12)
+
+
+def test_stalled_reads_the_improvement_over_the_last_window() -> None:
+    """H24's convergence test: stalled once the best of the last `window` generations is less
+    than `tolerance` below the best before them; never with window 0 or too short a history."""
+    hist = [(0, 10.0, 12.0), (1, 8.0, 9.0), (2, 7.9, 8.5), (3, 7.7, 8.0)]
+    assert not rule.stalled(hist, 0, 0.5)
+    assert not rule.stalled(hist, 4, 0.5)  # no generation before the window
+    assert rule.stalled(hist, 2, 0.5)  # 8.0 → 7.7: 0.3 < 0.5
+    assert not rule.stalled(hist, 2, 0.25)
+    assert not rule.stalled(hist, 3, 0.5)  # 10.0 → 7.7
+    # A worse generation in the window does not count as progress (the best is what counts).
+    assert rule.stalled([(0, 5.0, 6.0), (1, 9.0, 9.5), (2, 5.1, 6.0)], 2, 0.01)
+
+
+def test_a_stalled_search_stops_and_resumes_stopped(model: synstand.Model, tmp_path: Path) -> None:
+    """With stall_generations = 1 and an infinite tolerance every search has converged after its
+    second generation: it stops there (of 5), and a resume from its checkpoint runs nothing more."""
+    s = replace(TINY, generations=5, stall_generations=1, stall_tolerance=float("inf"))
+    ckpt = tmp_path / "s.pkl"
+    res = rule.calibrate(model, s, checkpoint=ckpt)
+    assert [h[0] for h in res.history] == [0, 1]
+    seen: list[int] = []
+    again = rule.calibrate(model, s, checkpoint=ckpt, progress=lambda g, _n, _b: seen.append(g))
+    assert seen == [2] and (again.values, again.cost) == (res.values, res.cost)
+    # The first two generations are those of a search without the test (the stop reads only).
+    two = rule.calibrate(model, replace(TINY, generations=2))
+    assert (two.values, two.cost, two.history) == (res.values, res.cost, res.history)

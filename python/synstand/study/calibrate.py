@@ -58,7 +58,13 @@ _TORQUE_BOUND_NM_PER_KG = {"ankle": 2.0, "knee": 3.0, "hip": 3.0}
 class Settings:
     """The rule's settings (defaults = the documented rule)."""
 
+    #: Generations of each search: all of them, or with `stall_generations` > 0 at most this many.
     generations: int = 200
+    #: Stop a search once its best generation has improved by less than `stall_tolerance` (cost
+    #: units) over the last this many generations (docs/calibration.md H24: the 200-generation
+    #: searches were not converged); 0 = always run `generations`.
+    stall_generations: int = 0
+    stall_tolerance: float = 0.5
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
     #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
@@ -322,6 +328,8 @@ def _search(
         best.seed = s.seed  # (the key holds the seed; files before H22 have no field for it)
         progress(gen0, s.generations, best.cost)  # where the resumed search stands
     for gen in range(gen0, s.generations):
+        if stalled(best.history, s.stall_generations, s.stall_tolerance):
+            break  # (tested before each generation, so a resumed converged search ends at once)
         xs = es.ask()
         costs = evaluate(xs)
         es.tell(xs, costs)
@@ -334,6 +342,16 @@ def _search(
             _save_checkpoint(checkpoint, key, es, best, gen + 1)
         progress(gen + 1, s.generations, best.cost)
     return best
+
+
+def stalled(history: Sequence[tuple[int, float, float]], window: int, tolerance: float) -> bool:
+    """Whether a search has converged: over the last `window` generations its best generation
+    cost fell by less than `tolerance` below the best of the generations before them (`history`
+    holds (generation, best, median) per generation; never with `window` = 0)."""
+    if window <= 0 or len(history) <= window:
+        return False
+    before = min(h[1] for h in history[:-window])
+    return before - min(h[1] for h in history) < tolerance
 
 
 def _save_checkpoint(path: Path, key: Any, es: Any, best: Result, gen: int) -> None:
