@@ -25,7 +25,8 @@ def _depths(model: synstand.Model) -> dict[float, float]:
 def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
     """The face's law (chair.rs) at 1 MN/m and 3,000 N·s/m (H23): every knee that reaches it
     stays within the floor's 1 cm, and some reach it (the test checks something)."""
-    stiff = synstand.Model.default().replace({"chair.face_stiffness_npm": 1e6, "chair.face_damping_nspm": 3000.0})
+    face = {"chair.face_stiffness_npm": 1e6, "chair.face_damping_nspm": 3000.0}
+    stiff = synstand.Model.default().replace(face)
     depths = _depths(stiff)
     assert max(depths.values()) <= 0.01, depths
     assert any(v > 0.0 for v in depths.values()), depths
