@@ -59,11 +59,11 @@ class Settings:
     """The rule's settings (defaults = the documented rule)."""
 
     #: Generations of each search: all of them, or with `stall_generations` > 0 at most this many.
-    generations: int = 200
+    generations: int = 600
     #: Stop a search once its best generation has improved by less than `stall_tolerance` (cost
-    #: units) over the last this many generations (docs/calibration.md H24: the 200-generation
-    #: searches were not converged); 0 = always run `generations`.
-    stall_generations: int = 0
+    #: units) over the last this many generations (docs/calibration.md H24, H25: 200 generations
+    #: left searches far from converged); 0 = always run `generations` (the rule before H25: 200).
+    stall_generations: int = 50
     stall_tolerance: float = 0.5
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
