@@ -181,11 +181,12 @@ def test_a_stalled_search_stops_and_resumes_stopped(model: synstand.Model, tmp_p
     second generation: it stops there (of 5), and a resume from its checkpoint runs nothing more."""
     s = replace(TINY, generations=5, stall_generations=1, stall_tolerance=float("inf"))
     ckpt = tmp_path / "s.pkl"
-    res = rule.calibrate(model, s, checkpoint=ckpt)
-    assert [h[0] for h in res.history] == [0, 1]
+    first: list[int] = []
+    res = rule.calibrate(model, s, checkpoint=ckpt, progress=lambda g, _n, _b: first.append(g))
+    assert [h[0] for h in res.history] == [0, 1] and first == [1, 2, 5]
     seen: list[int] = []
     again = rule.calibrate(model, s, checkpoint=ckpt, progress=lambda g, _n, _b: seen.append(g))
-    assert seen == [2] and (again.values, again.cost) == (res.values, res.cost)
+    assert seen == [2, 5] and (again.values, again.cost) == (res.values, res.cost)  # (5: the budget done)
     # The first two generations are those of a search without the test (the stop reads only).
     two = rule.calibrate(model, replace(TINY, generations=2))
     assert (two.values, two.cost, two.history) == (res.values, res.cost, res.history)

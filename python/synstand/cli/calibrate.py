@@ -39,7 +39,15 @@ def register(group: click.Group) -> None:
         type=click.IntRange(1, 100_000),
         default=rule.Settings.generations,
         show_default=True,
-        help="CMA-ES generations",
+        help="CMA-ES generations of each search (at most, with --stall-generations)",
+    )
+    @click.option(
+        "--stall-generations",
+        type=click.IntRange(0, 100_000),
+        default=rule.Settings.stall_generations,
+        show_default=True,
+        help="a search stops once its best improved by less than "
+        f"{rule.Settings.stall_tolerance:g} over this many generations; 0 = run every generation",
     )
     @click.option(
         "--restarts",
@@ -63,6 +71,7 @@ def register(group: click.Group) -> None:
         out: Path,
         seed: int,
         generations: int,
+        stall_generations: int,
         restarts: int,
         threads: int,
         checkpoint: Path | None,
@@ -75,7 +84,9 @@ def register(group: click.Group) -> None:
         model = load_model(model_path)
         if synergies_path:
             model = model.with_synergies(synergies_path)
-        settings = rule.Settings(generations=generations, seed=seed, restarts=restarts)
+        settings = rule.Settings(
+            generations=generations, stall_generations=stall_generations, seed=seed, restarts=restarts
+        )
         with progress_bar() as prog:
             task = prog.add_task("calibrate (CMA-ES generations)", total=restarts * generations)
             res = rule.calibrate(
@@ -88,5 +99,6 @@ def register(group: click.Group) -> None:
         start = synergies_path or "the model's own synergies"
         rule.write(out, model, res, settings, start)
         Console().print(
-            f"{out}: cost {res.cost:.2f} (seed {res.seed}, generation {res.generation + 1} of {generations})"
+            f"{out}: cost {res.cost:.2f} (seed {res.seed}, best at generation {res.generation + 1}; "
+            f"searches of at most {generations})"
         )

@@ -253,6 +253,8 @@ def calibrate(
                 progress(done + gen, total, min(cost, found))
 
         res = _search(model, one, threads, path, step)
+        if len(res.history) < settings.generations:  # converged early: its budget is done too
+            step(settings.generations, settings.generations, res.cost)
         if best is None or res.cost < best.cost:
             best = res
     assert best is not None
