@@ -154,6 +154,20 @@ def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Mo
         assert extra - base == pytest.approx(s.chair_face_weight_per_bw, abs=1e-12)
 
 
+def test_the_floor_pull_costs_its_weight_per_body_weight(model: synstand.Model) -> None:
+    """H26's term (off by default): weight × the floor's largest pull on the feet / body weight;
+    a floor that only pushes costs nothing."""
+    segments = ("shank", "thigh", "pelvis", "hat")
+    mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
+    body_weight_n = mass * model.get("body.gravity_mps2")
+    for s in (rule.Settings(), rule.Settings(floor_pull_weight_per_bw=50.0)):
+        pull = _nominal_cost(model, "floor_min_force_y_n", -0.5 * body_weight_n, s)
+        push = _nominal_cost(model, "floor_min_force_y_n", 300.0, s)
+        base = _nominal_cost(model, "floor_min_force_y_n", 0.0, s)
+        assert push == base
+        assert pull - base == pytest.approx(0.5 * s.floor_pull_weight_per_bw, abs=1e-12)
+
+
 def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) -> None:
     """H19's term (off by default, rejected): weight × the nominal rise's largest excursion of a
     joint past its range."""

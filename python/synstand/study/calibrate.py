@@ -59,11 +59,11 @@ class Settings:
     """The rule's settings (defaults = the documented rule)."""
 
     #: Generations of each search: all of them, or with `stall_generations` > 0 at most this many.
-    generations: int = 600
+    generations: int = 200
     #: Stop a search once its best generation has improved by less than `stall_tolerance` (cost
     #: units) over the last this many generations (docs/calibration.md H24, H25: 200 generations
     #: left searches far from converged); 0 = always run `generations` (the rule before H25: 200).
-    stall_generations: int = 50
+    stall_generations: int = 0
     stall_tolerance: float = 0.5
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
@@ -86,6 +86,10 @@ class Settings:
     #: limit torque sets in) costs this much per rad. Off (0): docs/calibration.md H19, with 100
     #: per rad, was rejected (its set still overshot by 0.17 rad and kicked at 10 rad/s).
     range_excursion_weight_per_rad: float = 0.0
+    #: The floor's largest pull on the feet (its vertical reaction below 0: feet that stand on it
+    #: would leave it) costs this much per body weight (docs/calibration.md H26: H25's set pulled
+    #: 832 N for 21 ms at its stance engagement). 0 = off (the rule before H26).
+    floor_pull_weight_per_bw: float = 0.0
     distance_weight: float = 0.5
     push_force_n: float = 60.0
     push_start_s: float = 5.0
@@ -213,6 +217,8 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             c += s.joint_speed_weight_per_radps * max(0.0, speed - s.joint_speed_bound_radps)
             face = _metric(r, i, "rise_peak_chair_face_force_n") / (mass * model.get("body.gravity_mps2"))
             c += s.chair_face_weight_per_bw * face
+            pull = max(0.0, -_metric(r, i, "floor_min_force_y_n")) / (mass * model.get("body.gravity_mps2"))
+            c += s.floor_pull_weight_per_bw * (pull if math.isfinite(pull) else 0.0)
             c += s.range_excursion_weight_per_rad * _metric(r, i, "rise_peak_range_excursion_rad")
             c += 50.0 * max(0.0, _metric(r, i, "peak_activation") - 0.8)
             for j, per_kg in _TORQUE_BOUND_NM_PER_KG.items():
