@@ -164,6 +164,32 @@ pub fn derivative_portable(e: &Engine, ctl: &Control, t: f64, x: &State, out: &m
     derivative_body(e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
 }
 
+/// The paper's delayed PID, eqs. (13)–(14), on the error λ ago (or now, with no delay).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn paper_postural(
+    e: &Engine,
+    ctl: &Control,
+    t: f64,
+    q: &Vec4,
+    qd: &Vec4,
+    q_ref: &Vec4,
+    qd_ref: &Vec4,
+    integral: &Vec4,
+    filtered: &Vec4,
+) -> PosturalOut {
+    let m = &e.model;
+    if !m.postural.enabled {
+        // What `postural_torque` returns when off, without the delay line's look-up.
+        PosturalOut::default()
+    } else if m.postural.delay_s > 0.0 {
+        let (dq, dqd) = ctl.delay.at(t - m.postural.delay_s);
+        postural_torque_with(&m.postural, e.postural_gains.as_ref(), &dq, &dqd, integral, filtered)
+    } else {
+        postural_torque_with(&m.postural, e.postural_gains.as_ref(), &(q_ref - q), &(qd_ref - qd), integral, filtered)
+    }
+}
+
 #[inline(always)]
 fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outputs, time: TimeInputs, fill: Fill) -> Option<State> {
     let m = &e.model;
@@ -202,18 +228,20 @@ fn derivative_body(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outpu
     let tau_mus = e.muscles.torques(&(force_active.component_mul(&act) + force_passive));
 
     // Postural control: the paper's delayed PID, eqs. (13)–(14), until stance engages; then
-    // the predictive stance command held over the step (stance.rs).
-    // After engagement the PID's own states (∫Δq, filtered Δq̇) are held: nothing reads them.
+    // the predictive stance command held over the step (stance.rs), at once or, with
+    // `stance.feedback_ramp_time_constant_s`, ramped in as the PID ramps out (a bumpless
+    // transfer). Once the PID's share is gone its own states (∫Δq, filtered Δq̇) are held:
+    // nothing reads them.
     let post = if t >= stance.engaged_s {
-        PosturalOut { torque: stance.torque, clipped: stance.clipped, ..PosturalOut::default() }
-    } else if !m.postural.enabled {
-        // What `postural_torque` returns when off, without the delay line's look-up.
-        PosturalOut::default()
-    } else if m.postural.delay_s > 0.0 {
-        let (dq, dqd) = ctl.delay.at(t - m.postural.delay_s);
-        postural_torque_with(&m.postural, e.postural_gains.as_ref(), &dq, &dqd, &integral, &filtered)
+        let level = e.stance.as_ref().map_or(1.0, |d| d.feedback_level(stance.engaged_s, t));
+        if level < 1.0 {
+            let pid = paper_postural(e, ctl, t, &q, &qd, &q_ref, &qd_ref, &integral, &filtered);
+            PosturalOut { torque: pid.torque * (1.0 - level) + stance.torque * level, clipped: stance.clipped, ..pid }
+        } else {
+            PosturalOut { torque: stance.torque, clipped: stance.clipped, ..PosturalOut::default() }
+        }
     } else {
-        postural_torque_with(&m.postural, e.postural_gains.as_ref(), &(q_ref - q), &(qd_ref - qd), &integral, &filtered)
+        paper_postural(e, ctl, t, &q, &qd, &q_ref, &qd_ref, &integral, &filtered)
     };
 
     // Delay-free elements: short-range stiffness (intrinsic.rs), the older joint impedances

@@ -82,6 +82,13 @@ pub struct Stance {
     /// Engage this long after the CoM first reached η over the feet (s).
     #[serde(default)]
     pub engage_delay_s: f64,
+    /// Bumpless transfer (Åström & Hägglund 1995, §3.5: switching controllers without a jump in
+    /// the command): once engaged, the postural torque is (1 − β) τ_PID + β τ_stance with
+    /// β = 1 − e^{−(t − t_e)/T}, T this time constant (s); the PID runs on while its share lasts.
+    /// 0 = a hard switch at engagement (engine ≤ 0.10), where the saturated stance command
+    /// replaces the PID's in one step.
+    #[serde(default)]
+    pub feedback_ramp_time_constant_s: f64,
     /// Predict with the nonlinear internal model (body, muscles at the copied activations,
     /// resistance, chair) every this many steps; 0 = the linear prediction only.
     #[serde(default)]
@@ -116,6 +123,7 @@ impl Default for Stance {
             nonlinear_every_steps: 0.0,
             nonlinear_step_steps: 0.0,
             engage_delay_s: 0.0,
+            feedback_ramp_time_constant_s: 0.0,
             handover: false,
             foot_in_model: false,
         }
@@ -148,6 +156,8 @@ pub struct StanceDesign {
     pub nonlinear_step: usize,
     pub dt_s: f64,
     pub tone_time_constant_s: f64,
+    /// T of the postural command's bumpless transfer (`Stance::feedback_ramp_time_constant_s`).
+    pub feedback_ramp_time_constant_s: f64,
     pub torque_min_nm: f64,
     pub torque_max_nm: f64,
 }
@@ -362,9 +372,21 @@ impl StanceDesign {
                 as usize,
             dt_s: h,
             tone_time_constant_s: p.tone_time_constant_s,
+            feedback_ramp_time_constant_s: p.feedback_ramp_time_constant_s,
             torque_min_nm: if p.torque_limit_nm > 0.0 { -p.torque_limit_nm } else { m.postural.torque_min_nm },
             torque_max_nm: if p.torque_limit_nm > 0.0 { p.torque_limit_nm } else { m.postural.torque_max_nm },
         })
+    }
+
+    /// The stance command's share β of the postural torque at t ≥ engagement: 1 with no ramp,
+    /// else 1 − e^{−(t − t_e)/T} (below 1 for ≈ 37 T, until e^{−(t − t_e)/T} < 2⁻⁵³).
+    #[inline(always)]
+    pub fn feedback_level(&self, engaged_s: f64, t: f64) -> f64 {
+        if self.feedback_ramp_time_constant_s > 0.0 {
+            1.0 - crate::fastexp::exp(-(t - engaged_s) / self.feedback_ramp_time_constant_s)
+        } else {
+            1.0
+        }
     }
 
     /// The tone's share at time t (0 before engagement, → 1 after).

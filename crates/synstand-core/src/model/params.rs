@@ -148,6 +148,7 @@ impl Model {
         f("stance.nonlinear_every_steps", &mut st.nonlinear_every_steps, "steps", 0.0, 1000.0);
         f("stance.nonlinear_step_steps", &mut st.nonlinear_step_steps, "steps", 0.0, 1000.0);
         f("stance.engage_delay_s", &mut st.engage_delay_s, "s", 0.0, 10.0);
+        f("stance.feedback_ramp_time_constant_s", &mut st.feedback_ramp_time_constant_s, "s", 0.0, 10.0);
 
         let pu = &mut self.perturbation;
         f("perturbation.force_x_n", &mut pu.force_x_n, "N", -1e4, 1e4);

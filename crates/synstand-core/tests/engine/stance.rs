@@ -214,3 +214,39 @@ fn exact_nonlinear_prediction_catches_a_push_at_success() {
         "the linear prediction holds both too: the test no longer tells them apart"
     );
 }
+
+/// The bumpless transfer (`stance.feedback_ramp_time_constant_s`): the run is bitwise the same
+/// up to engagement; with a hard switch (0, the default) the saturated stance command replaces
+/// the PID's in one step (a jump of ≥ 100 N·m at some joint on the nominal run), while with
+/// T = 0.2 s no step of the first 50 ms of stance changes the postural torque by a tenth of that
+/// (β grows by ≈ h/T = 0.5 % a step); β is 0 at engagement and 1, to the last bit, long after.
+#[test]
+fn feedback_ramp_hands_the_postural_torque_over_without_a_jump() {
+    let hard = Model::default();
+    assert_eq!(hard.get_param("stance.feedback_ramp_time_constant_s").unwrap(), 0.0);
+    let mut ramp = hard.clone();
+    ramp.set_param("stance.feedback_ramp_time_constant_s", 0.2).unwrap();
+    let run = |m: Model| simulate(&Engine::new(m), Some(3.0), true);
+    let (a, b) = (run(hard), run(ramp));
+    let te = a.outcome.metric("stance_engaged_time_s").unwrap();
+    assert_eq!(te.to_bits(), b.outcome.metric("stance_engaged_time_s").unwrap().to_bits());
+    let (ta, tb) = (a.trajectory.unwrap(), b.trajectory.unwrap());
+    let k = ta.t.iter().position(|&t| t >= te).unwrap();
+    let before = 4 * k;
+    assert!(ta.torque_postural[..before].iter().zip(&tb.torque_postural[..before]).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(ta.q[..before].iter().zip(&tb.q[..before]).all(|(x, y)| x.to_bits() == y.to_bits()));
+    let largest_step =
+        |p: &[f64]| (k..k + 50).flat_map(|i| (0..4).map(move |j| (p[4 * i + j] - p[4 * (i - 1) + j]).abs())).fold(0.0, f64::max);
+    let (jump_hard, jump_ramp) = (largest_step(&ta.torque_postural), largest_step(&tb.torque_postural));
+    assert!(jump_hard >= 100.0, "hard switch: largest step {jump_hard} N·m");
+    assert!(jump_ramp < 0.1 * jump_hard, "ramp: largest step {jump_ramp} N·m (hard switch {jump_hard})");
+    // β: 1 − e^{−h/T} ≈ 0.5 % of the gap in the first step.
+    let e = Engine::new(Model::default());
+    let mut d = e.stance.clone().unwrap();
+    d.feedback_ramp_time_constant_s = 0.2;
+    assert!((d.feedback_level(1.0, 1.001) - (1.0 - (-0.005f64).exp())).abs() < 1e-9);
+    assert_eq!(d.feedback_level(1.0, 1.0), 0.0);
+    assert_eq!(d.feedback_level(1.0, 9.0), 1.0);
+    d.feedback_ramp_time_constant_s = 0.0;
+    assert_eq!(d.feedback_level(1.0, 1.0), 1.0);
+}
