@@ -7,7 +7,7 @@ use crate::common;
 use synstand_core::chair::{knee_contact_torques, knee_face_depth};
 use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
 use synstand_core::outcome::{Label, Outcome, Sample, Strategy, Tracker};
-use synstand_core::sim::simulate;
+use synstand_core::sim::{simulate, SimResult};
 use synstand_core::skeletal::{Vec2, Vec4};
 use synstand_core::Engine;
 
@@ -332,19 +332,30 @@ fn rise_peak_joint_speed_is_the_largest_joint_speed_of_the_rise() {
     }
 }
 
+/// The nominal run (face `None`) and one on a chair whose front face stands 2 cm in front of
+/// the seated knee (so the knee starts inside the chair's block), recorded.
+fn nominal_and_knee_inside_the_chair() -> Vec<(Option<f64>, Engine, SimResult)> {
+    [None, Some(0.02)]
+        .into_iter()
+        .map(|face_x_m| {
+            let mut m = Model::default();
+            if let Some(x) = face_x_m {
+                m.set_param("chair.seat_x_max_m", x).unwrap();
+            }
+            let e = Engine::new(m);
+            let r = simulate(&e, None, true);
+            (face_x_m, e, r)
+        })
+        .collect()
+}
+
 /// `rise_peak_chair_face_force_n` (docs/calibration.md H18) is the largest push of the chair's
 /// front face on the knee (chair.rs) over the span of `rise_peak_joint_speed_radps`, recomputed
 /// here from the recorded θ, θ̇: on the nominal, and on a chair whose front face stands 2 cm in
 /// front of the seated knee (so the knee starts inside the chair's block and the face pushes).
 #[test]
 fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise() {
-    for face_x_m in [None, Some(0.02)] {
-        let mut m = Model::default();
-        if let Some(x) = face_x_m {
-            m.set_param("chair.seat_x_max_m", x).unwrap();
-        }
-        let e = Engine::new(m);
-        let r = simulate(&e, None, true);
+    for (face_x_m, e, r) in nominal_and_knee_inside_the_chair() {
         let tr = r.trajectory.unwrap();
         let until = rise_end_s(&r.outcome);
         let by_hand = (0..tr.len()).filter(|&i| tr.t[i] < until).fold(0.0, |a: f64, i| {
@@ -367,13 +378,7 @@ fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise(
 /// face stands 2 cm in front of the seated knee (so the knee starts inside the block).
 #[test]
 fn max_knee_face_depth_is_the_deepest_knee_inside_the_chair() {
-    for face_x_m in [None, Some(0.02)] {
-        let mut m = Model::default();
-        if let Some(x) = face_x_m {
-            m.set_param("chair.seat_x_max_m", x).unwrap();
-        }
-        let e = Engine::new(m);
-        let r = simulate(&e, None, true);
+    for (face_x_m, e, r) in nominal_and_knee_inside_the_chair() {
         let tr = r.trajectory.unwrap();
         let c = &e.model.chair;
         let l0 = e.chain.length[0];
