@@ -168,6 +168,30 @@ def test_the_floor_pull_costs_its_weight_per_body_weight(model: synstand.Model) 
         assert pull - base == pytest.approx(0.5 * s.floor_pull_weight_per_bw, abs=1e-12)
 
 
+def test_bounds_as_constraints_rank_a_violation_below_every_kept_bound(model: synstand.Model) -> None:
+    """H29's rule (off by default): a nominal run outside a bound costs BOUND_OFFSET × (1 + its
+    violation) more, the violation being Σ (value / bound − 1)⁺; inside every bound, nothing more."""
+    on = rule.Settings(bounds_as_constraints=True)
+    off = rule.Settings()
+    for metric, inside, outside, excess in (
+        ("peak_activation", 0.79, 0.88, 0.1),
+        ("rise_feedback_share_ankle", 0.29, 0.36, 0.2),
+        ("rise_peak_chair_face_force_n", 39.0, 78.0, 1.0),
+    ):
+        for value, extra in ((inside, 0.0), (outside, rule.BOUND_OFFSET * (1.0 + excess))):
+            diff = _nominal_cost(model, metric, value, on) - _nominal_cost(model, metric, value, off)
+            assert diff == pytest.approx(extra, rel=1e-9, abs=1e-9), (metric, value)
+    # The floor's pull: its bound is a share of body weight, a push never breaks it.
+    segments = ("shank", "thigh", "pelvis", "hat")
+    mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
+    body_weight_n = mass * model.get("body.gravity_mps2")
+    for force_n, extra in ((300.0, 0.0), (-0.04 * body_weight_n, 0.0), (-0.1 * body_weight_n, 2.0)):
+        diff = _nominal_cost(model, "floor_min_force_y_n", force_n, on) - _nominal_cost(
+            model, "floor_min_force_y_n", force_n, off
+        )
+        assert diff == pytest.approx(extra * rule.BOUND_OFFSET if extra else 0.0, rel=1e-9, abs=1e-9)
+
+
 def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) -> None:
     """H19's term (off by default, rejected): weight × the nominal rise's largest excursion of a
     joint past its range."""

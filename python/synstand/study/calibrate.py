@@ -90,6 +90,16 @@ class Settings:
     #: would leave it) costs this much per body weight (docs/calibration.md H26: H25's set pulled
     #: 832 N for 21 ms at its stance engagement). 0 = off (the rule before H26).
     floor_pull_weight_per_bw: float = 0.0
+    #: The nominal run's bounds as constraints, not prices (Deb 2000's feasibility rule, as a cost
+    #: CMA-ES can rank; docs/calibration.md H29): a candidate that breaks any of them costs
+    #: `BOUND_OFFSET` + `BOUND_OFFSET` × its violation (`bound_violation`) more, so it ranks below
+    #: every candidate that keeps them. Off: the bounds are the weighted terms alone (≤ H28).
+    bounds_as_constraints: bool = False
+    #: The bounds beyond issue 7's (used only with `bounds_as_constraints`): the rise's peak joint
+    #: speed (rad/s), the chair face's peak push (N) and the floor's pull (per body weight).
+    speed_limit_radps: float = 6.7
+    face_push_limit_n: float = 39.0
+    floor_pull_limit_per_bw: float = 0.05
     distance_weight: float = 0.5
     push_force_n: float = 60.0
     push_start_s: float = 5.0
@@ -190,6 +200,34 @@ def _metric(r: Mapping[str, Any], i: int, name: str) -> float:
     return float(r["metrics"][i][_METRIC[name]])
 
 
+#: With `Settings.bounds_as_constraints`: the least extra cost of a candidate that breaks a bound
+#: (above any cost a candidate that keeps them has: those stay below ≈ 500).
+BOUND_OFFSET = 1000.0
+
+
+def bound_violation(r: Mapping[str, Any], i: int, model: Model, s: Settings) -> float:
+    """How far the nominal run `r[i]` is outside the physiological bounds, Σ (value / bound − 1)⁺
+    over issue 7's (peak activation 0.8; peak muscle torque 1.0 / 1.5 / 1.5 N·m/kg per leg;
+    each rise feedback share 0.3; the element's dissipation 20 % of the muscles' positive work)
+    and the rule's (`speed_limit_radps`, `face_push_limit_n`, `floor_pull_limit_per_bw`); 0 when
+    it keeps every one."""
+    segments = ("shank", "thigh", "pelvis", "hat")
+    mass = sum(model.get(f"segments.{seg}.mass_kg") for seg in segments) + model.get("body.feet_mass_kg")
+    body_weight_n = mass * model.get("body.gravity_mps2")
+    work = max(_metric(r, i, "rise_muscle_positive_work_j"), 1e-9)
+    pairs = [
+        (_metric(r, i, "peak_activation"), 0.8),
+        (_metric(r, i, "rise_element_dissipation_j") / work, 0.2),
+        (_metric(r, i, "rise_peak_joint_speed_radps"), s.speed_limit_radps),
+        (_metric(r, i, "rise_peak_chair_face_force_n"), s.face_push_limit_n),
+        (max(0.0, -_metric(r, i, "floor_min_force_y_n")), s.floor_pull_limit_per_bw * body_weight_n),
+    ]
+    pairs += [(_metric(r, i, f"peak_torque_muscle_{j}_nm"), b * mass) for j, b in _TORQUE_BOUND_NM_PER_KG.items()]
+    pairs += [(_metric(r, i, f"rise_feedback_share_{j}"), 0.3) for j in JOINTS]
+    # A metric that is not finite (a run that never rose) breaks its bound by 1.
+    return sum(max(0.0, v / b - 1.0) if math.isfinite(v) else 1.0 for v, b in pairs)
+
+
 def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Model, s: Settings) -> float:
     """The objective's task and physiology terms for candidate `i` (the distance term is added by
     the caller): `runs` are the sweep-engine results of every scenario, in `scenarios` order."""
@@ -227,6 +265,9 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
                 c += 50.0 * max(0.0, _metric(r, i, f"rise_feedback_share_{j}") - 0.3)
             work = max(_metric(r, i, "rise_muscle_positive_work_j"), 1e-9)
             c += 50.0 * max(0.0, _metric(r, i, "rise_element_dissipation_j") / work - 0.2)
+            if s.bounds_as_constraints:
+                v = bound_violation(r, i, model, s)
+                c += BOUND_OFFSET * (1.0 + v) if v > 0.0 else 0.0
     return c
 
 
