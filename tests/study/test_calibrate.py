@@ -192,6 +192,22 @@ def test_bounds_as_constraints_rank_a_violation_below_every_kept_bound(model: sy
         assert diff == pytest.approx(extra * rule.BOUND_OFFSET if extra else 0.0, rel=1e-9, abs=1e-9)
 
 
+def test_standing_as_constraint_breaks_by_one_when_the_nominal_falls(model: synstand.Model) -> None:
+    """H30's rule (off by default): with the bounds as constraints, a nominal run that does not
+    stay up breaks a constraint by 1 (BOUND_OFFSET × 2 more), one that stands and stays up by 0."""
+    names = list(synstand.METRIC_NAMES)
+    metrics = np.zeros((1, len(names)))
+    metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
+    metrics[0, names.index("fall_time_s")] = 4.0
+    stood = list(_core.LABEL_NAMES).index("stood_up")
+    both = rule.Settings(bounds_as_constraints=True, standing_as_constraint=True)
+    bounds = rule.Settings(bounds_as_constraints=True)
+    for up, extra in ((True, 0.0), (False, 2.0 * rule.BOUND_OFFSET)):
+        run = {"label": [stood], "stays_up": [up], "metrics": metrics}
+        diff = rule.cost_of([run], 0, 1, model, both) - rule.cost_of([run], 0, 1, model, bounds)
+        assert diff == pytest.approx(extra, abs=1e-9)
+
+
 def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) -> None:
     """H19's term (off by default, rejected): weight × the nominal rise's largest excursion of a
     joint past its range."""

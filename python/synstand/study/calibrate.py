@@ -95,6 +95,10 @@ class Settings:
     #: `BOUND_OFFSET` + `BOUND_OFFSET` × its violation (`bound_violation`) more, so it ranks below
     #: every candidate that keeps them. Off: the bounds are the weighted terms alone (≤ H28).
     bounds_as_constraints: bool = False
+    #: With `bounds_as_constraints`: a nominal run that does not stand up and stay up to the
+    #: horizon breaks a constraint too, by 1 (docs/calibration.md H30: under H29's rule a set that
+    #: keeps the bounds and falls beat one that stands and breaks them by a little).
+    standing_as_constraint: bool = False
     #: The bounds beyond issue 7's (used only with `bounds_as_constraints`): the rise's peak joint
     #: speed (rad/s), the chair face's peak push (N) and the floor's pull (per body weight).
     speed_limit_radps: float = 6.7
@@ -267,6 +271,7 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             c += 50.0 * max(0.0, _metric(r, i, "rise_element_dissipation_j") / work - 0.2)
             if s.bounds_as_constraints:
                 v = bound_violation(r, i, model, s)
+                v += 1.0 if s.standing_as_constraint and not (stood and up) else 0.0
                 c += BOUND_OFFSET * (1.0 + v) if v > 0.0 else 0.0
     return c
 
