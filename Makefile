@@ -71,12 +71,12 @@ bench-rss: setup
 	$(BIN)/maturin develop --release --quiet
 	$(BIN)/python benchmarks/bench_sweep.py
 
-## The calibration rule's time on the default (issue 8's goal ≤ 10 min on 2 cores; three searches since engine 0.10: docs/results.md).
+## The calibration rule's time on the default (issue 8's goal ≤ 10 min on 2 cores; three searches since engine 0.10, two stages of them since 0.11: docs/results.md).
 bench-calibrate: setup
 	$(BIN)/python benchmarks/bench_calibrate.py
 
 ## Issue 8's subject-seed check: the reference subject at seeds 1–5, each extracted and calibrated
-## by the rule, and the paper's pattern of each (engine 0.10, three searches each: ≈ 20–35 min per seed on 2 cores; resumable).
+## by the rule, and the paper's pattern of each (engine 0.11, two stages of three searches each: ≈ 20–30 min per seed on 2 cores; resumable).
 seeds: setup
 	$(BIN)/python -m tools.calibration.seeds --out out/seeds
 

@@ -17,10 +17,16 @@ from synstand.study import calibrate as rule
 
 pytestmark = pytest.mark.slow
 
-#: A tiny search (for the tests, not for conclusions): two bodies, a few candidates.
+#: A tiny search (for the tests, not for conclusions): two bodies, a few candidates, one stage.
 TINY = rule.Settings(
-    generations=2, population=4, restarts=1, ensemble=((), (("muscle_law.strength_scale", 0.95),))
+    generations=2,
+    population=4,
+    restarts=1,
+    ensemble=((), (("muscle_law.strength_scale", 0.95),)),
+    two_stage=False,
 )
+#: The rule with its bounds as prices alone (its first stage): each term's weight shows in the cost.
+PRICES = rule.Settings(bounds_as_constraints=False, standing_as_constraint=False)
 
 
 def test_the_rule_reads_no_onset_shift(model: synstand.Model) -> None:
@@ -106,6 +112,27 @@ def test_restarts_keep_the_lowest_cost_of_independent_searches(model: synstand.M
         rule.calibrate(model, replace(TINY, restarts=0))
 
 
+def test_two_stages_are_the_priced_search_then_the_constrained_one_from_its_set(
+    model: synstand.Model, tmp_path: Path
+) -> None:
+    """H30: the two-stage rule is the search with the bounds as prices, then the search with
+    these settings from that set as its file stores it; progress counts both stages; each stage
+    has its own checkpoints."""
+    two = replace(TINY, two_stage=True, bounds_as_constraints=True, standing_as_constraint=True)
+    first = rule.calibrate(model, replace(two, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False))
+    second = rule.calibrate(model.replace(rule.written(first.values)), replace(two, two_stage=False))
+    seen: list[tuple[int, int]] = []
+    both = rule.calibrate(model, two, checkpoint=tmp_path / "c.pkl", progress=lambda g, n, _b: seen.append((g, n)))
+    assert (both.values, both.cost) == (second.values, second.cost)
+    assert rule.total_generations(two) == 4 and seen == [(g, 4) for g in range(1, 5)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.stage1.pkl", "c.stage2.pkl"]
+    # Weights at the file's threshold or below are 0 in stage 2's start, as `write` leaves them out.
+    assert rule.written({"synergy.1.weight.SOL": 1e-13, "synergy.1.onset_s": 1e-13}) == {
+        "synergy.1.weight.SOL": 0.0,
+        "synergy.1.onset_s": 1e-13,
+    }
+
+
 def test_written_file_loads_as_the_found_set(model: synstand.Model, tmp_path: Path) -> None:
     res = rule.calibrate(model, TINY)
     path = rule.write(tmp_path / "s.toml", model, res, TINY, "start")
@@ -132,7 +159,7 @@ def _nominal_cost(model: synstand.Model, metric: str, value: float, settings: ru
 
 def test_the_rise_peak_joint_speed_costs_its_excess_over_the_bound(model: synstand.Model) -> None:
     """H17's term: weight × (the nominal run's peak joint speed − bound)⁺, nothing below the bound."""
-    s = rule.Settings()
+    s = PRICES
 
     def cost(speed_radps: float) -> float:
         return _nominal_cost(model, "rise_peak_joint_speed_radps", speed_radps, s)
@@ -148,19 +175,19 @@ def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Mo
     segments = ("shank", "thigh", "pelvis", "hat")
     mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
     body_weight_n = mass * model.get("body.gravity_mps2")
-    for s in (rule.Settings(), rule.Settings(chair_face_weight_per_bw=0.0)):
+    for s in (PRICES, replace(PRICES, chair_face_weight_per_bw=0.0)):
         extra = _nominal_cost(model, "rise_peak_chair_face_force_n", body_weight_n, s)
         base = _nominal_cost(model, "rise_peak_chair_face_force_n", 0.0, s)
         assert extra - base == pytest.approx(s.chair_face_weight_per_bw, abs=1e-12)
 
 
 def test_the_floor_pull_costs_its_weight_per_body_weight(model: synstand.Model) -> None:
-    """H26's term (off by default): weight × the floor's largest pull on the feet / body weight;
-    a floor that only pushes costs nothing."""
+    """H26's term: weight × the floor's largest pull on the feet / body weight; a floor that only
+    pushes costs nothing."""
     segments = ("shank", "thigh", "pelvis", "hat")
     mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
     body_weight_n = mass * model.get("body.gravity_mps2")
-    for s in (rule.Settings(), rule.Settings(floor_pull_weight_per_bw=50.0)):
+    for s in (replace(PRICES, floor_pull_weight_per_bw=0.0), PRICES):
         pull = _nominal_cost(model, "floor_min_force_y_n", -0.5 * body_weight_n, s)
         push = _nominal_cost(model, "floor_min_force_y_n", 300.0, s)
         base = _nominal_cost(model, "floor_min_force_y_n", 0.0, s)
@@ -169,10 +196,11 @@ def test_the_floor_pull_costs_its_weight_per_body_weight(model: synstand.Model) 
 
 
 def test_bounds_as_constraints_rank_a_violation_below_every_kept_bound(model: synstand.Model) -> None:
-    """H29's rule (off by default): a nominal run outside a bound costs BOUND_OFFSET × (1 + its
-    violation) more, the violation being Σ (value / bound − 1)⁺; inside every bound, nothing more."""
-    on = rule.Settings(bounds_as_constraints=True)
-    off = rule.Settings()
+    """H29's rule (the second stage's since H30): a nominal run outside a bound costs BOUND_OFFSET ×
+    (1 + its violation) more, the violation being Σ (value / bound − 1)⁺; inside every bound,
+    nothing more."""
+    on = replace(PRICES, bounds_as_constraints=True)
+    off = PRICES
     for metric, inside, outside, excess in (
         ("peak_activation", 0.79, 0.88, 0.1),
         ("rise_feedback_share_ankle", 0.29, 0.36, 0.2),
@@ -193,15 +221,15 @@ def test_bounds_as_constraints_rank_a_violation_below_every_kept_bound(model: sy
 
 
 def test_standing_as_constraint_breaks_by_one_when_the_nominal_falls(model: synstand.Model) -> None:
-    """H30's rule (off by default): with the bounds as constraints, a nominal run that does not
-    stay up breaks a constraint by 1 (BOUND_OFFSET × 2 more), one that stands and stays up by 0."""
+    """H30's rule: with the bounds as constraints, a nominal run that does not stay up breaks a
+    constraint by 1 (BOUND_OFFSET × 2 more), one that stands and stays up by 0."""
     names = list(synstand.METRIC_NAMES)
     metrics = np.zeros((1, len(names)))
     metrics[0, names.index("rise_muscle_positive_work_j")] = 100.0
     metrics[0, names.index("fall_time_s")] = 4.0
     stood = list(_core.LABEL_NAMES).index("stood_up")
     both = rule.Settings(bounds_as_constraints=True, standing_as_constraint=True)
-    bounds = rule.Settings(bounds_as_constraints=True)
+    bounds = rule.Settings(bounds_as_constraints=True, standing_as_constraint=False)
     for up, extra in ((True, 0.0), (False, 2.0 * rule.BOUND_OFFSET)):
         run = {"label": [stood], "stays_up": [up], "metrics": metrics}
         diff = rule.cost_of([run], 0, 1, model, both) - rule.cost_of([run], 0, 1, model, bounds)
@@ -211,7 +239,7 @@ def test_standing_as_constraint_breaks_by_one_when_the_nominal_falls(model: syns
 def test_a_joint_past_its_range_costs_its_weight_per_rad(model: synstand.Model) -> None:
     """H19's term (off by default, rejected): weight × the nominal rise's largest excursion of a
     joint past its range."""
-    for s in (rule.Settings(), rule.Settings(range_excursion_weight_per_rad=100.0)):
+    for s in (PRICES, replace(PRICES, range_excursion_weight_per_rad=100.0)):
         extra = _nominal_cost(model, "rise_peak_range_excursion_rad", 0.2, s)
         base = _nominal_cost(model, "rise_peak_range_excursion_rad", 0.0, s)
         assert extra - base == pytest.approx(0.2 * s.range_excursion_weight_per_rad, abs=1e-12)

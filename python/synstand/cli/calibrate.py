@@ -88,7 +88,7 @@ def register(group: click.Group) -> None:
             generations=generations, stall_generations=stall_generations, seed=seed, restarts=restarts
         )
         with progress_bar() as prog:
-            task = prog.add_task("calibrate (CMA-ES generations)", total=restarts * generations)
+            task = prog.add_task("calibrate (CMA-ES generations)", total=rule.total_generations(settings))
             res = rule.calibrate(
                 model,
                 settings,

@@ -24,7 +24,13 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   scenarios run on the parallel sweep engine (bitwise deterministic whatever the thread count),
   so a seed gives the same bytes. A checkpoint after every generation makes it restartable.
   `restarts` independent searches (seeds S, S + 1, …) from the same start, the lowest cost kept
-  (docs/calibration.md H22: one search ends in one of several basins, H20–H21).
+  (docs/calibration.md H22: one search ends in one of several basins, H20–H21); each search stops
+  once it has converged (H25).
+- **Two stages** (H30): first with the bounds as prices (the terms above), then from that set
+  with the bounds, and standing up and staying up, as constraints (Deb 2000's feasibility rule:
+  a candidate outside them ranks below every one inside; H29). As prices alone the search
+  traded a bound for effort and tracking (H25–H28); as constraints from the start set it found a
+  set inside them in one search of three, and that set fell (H29).
 
 The choices and the dated log of any change to the rule: docs/calibration.md.
 """
@@ -59,11 +65,11 @@ class Settings:
     """The rule's settings (defaults = the documented rule)."""
 
     #: Generations of each search: all of them, or with `stall_generations` > 0 at most this many.
-    generations: int = 200
+    generations: int = 600
     #: Stop a search once its best generation has improved by less than `stall_tolerance` (cost
     #: units) over the last this many generations (docs/calibration.md H24, H25: 200 generations
     #: left searches far from converged); 0 = always run `generations` (the rule before H25: 200).
-    stall_generations: int = 0
+    stall_generations: int = 50
     stall_tolerance: float = 0.5
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
@@ -89,16 +95,21 @@ class Settings:
     #: The floor's largest pull on the feet (its vertical reaction below 0: feet that stand on it
     #: would leave it) costs this much per body weight (docs/calibration.md H26: H25's set pulled
     #: 832 N for 21 ms at its stance engagement). 0 = off (the rule before H26).
-    floor_pull_weight_per_bw: float = 0.0
+    floor_pull_weight_per_bw: float = 50.0
     #: The nominal run's bounds as constraints, not prices (Deb 2000's feasibility rule, as a cost
     #: CMA-ES can rank; docs/calibration.md H29): a candidate that breaks any of them costs
     #: `BOUND_OFFSET` + `BOUND_OFFSET` × its violation (`bound_violation`) more, so it ranks below
     #: every candidate that keeps them. Off: the bounds are the weighted terms alone (≤ H28).
-    bounds_as_constraints: bool = False
+    bounds_as_constraints: bool = True
     #: With `bounds_as_constraints`: a nominal run that does not stand up and stay up to the
     #: horizon breaks a constraint too, by 1 (docs/calibration.md H30: under H29's rule a set that
     #: keeps the bounds and falls beat one that stands and breaks them by a little).
-    standing_as_constraint: bool = False
+    standing_as_constraint: bool = True
+    #: Two stages (docs/calibration.md H30): first a search with the bounds as prices alone (these
+    #: settings with `bounds_as_constraints` and `standing_as_constraint` off) from the start set,
+    #: then the search with these settings from the first stage's set (its genes and its distance
+    #: term relative to that set). Off: one search, these settings, from the start set.
+    two_stage: bool = True
     #: The bounds beyond issue 7's (used only with `bounds_as_constraints`): the rise's peak joint
     #: speed (rad/s), the chair face's peak push (N) and the floor's pull (per body weight).
     speed_limit_radps: float = 6.7
@@ -290,14 +301,52 @@ def calibrate(
     `<stem>.seed<S><suffix>` beside it."""
     if settings.restarts < 1:
         raise _core.SynstandError(f"restarts = {settings.restarts}: allowed is an integer ≥ 1 (searches)")
-    total = settings.restarts * settings.generations
+    if not settings.two_stage:
+        return _restarts(model, settings, threads, checkpoint, progress, 0, total_generations(settings))
+    # Stage 1: the bounds as prices; stage 2: these settings, from stage 1's set.
+    total = total_generations(settings)
+    first = replace(settings, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False)
+    one = settings.restarts * settings.generations
+    stage = [checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None for k in (1, 2)]
+    res1 = _restarts(model, first, threads, stage[0], progress, 0, total)
+    start2 = model.replace(written(res1.values))
+    return _restarts(start2, replace(settings, two_stage=False), threads, stage[1], progress, one, total)
+
+
+#: Weights at or below this are left out of the file `write` stores (absent = 0): the
+#: extraction's NMF leaves residues of ≈ 1e-13.
+WRITTEN_MIN_WEIGHT = 1e-12
+
+
+def written(values: Mapping[str, float]) -> dict[str, float]:
+    """A set's parameter values as `write` stores them (weights ≤ WRITTEN_MIN_WEIGHT are 0): stage
+    2 starts from stage 1's set as its file would give it."""
+    return {p: 0.0 if ".weight." in p and v <= WRITTEN_MIN_WEIGHT else v for p, v in values.items()}
+
+
+def total_generations(settings: Settings) -> int:
+    """The generations `calibrate` counts in its progress: every search's budget, per stage."""
+    return (2 if settings.two_stage else 1) * settings.restarts * settings.generations
+
+
+def _restarts(
+    model: Model,
+    settings: Settings,
+    threads: int,
+    checkpoint: Path | None,
+    progress: Callable[[int, int, float], None] | None,
+    offset: int,
+    total: int,
+) -> Result:
+    """`settings.restarts` searches of one stage, the cheapest kept; progress counted from `offset`
+    of `total`."""
     best: Result | None = None
     for k in range(settings.restarts):
         one = replace(settings, seed=settings.seed + k, restarts=1)
         path = checkpoint
         if checkpoint is not None and settings.restarts > 1:
             path = checkpoint.with_name(f"{checkpoint.stem}.seed{one.seed}{checkpoint.suffix}")
-        done = k * settings.generations
+        done = offset + k * settings.generations
         found = best.cost if best is not None else math.inf
 
         def step(gen: int, _n: int, cost: float, done: int = done, found: float = found) -> None:
@@ -449,4 +498,4 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
         "settings": settings_table,
         "result": {"cost": result.cost, "best_generation": result.generation, "seed": result.seed},
     }
-    return write_synergy_toml(path, w, patterns, prov, min_weight=1e-12)
+    return write_synergy_toml(path, w, patterns, prov, min_weight=WRITTEN_MIN_WEIGHT)
