@@ -58,6 +58,17 @@ def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, r
 #: sections): variant → (a parameter that tells it from the default and its value, δ3 (s) → (label,
 #: strategy, stays_up)).
 GOLDEN_VARIANTS = {
+    # engine 0.10: the hard switch to the stance controller, the rule's set with bounds as prices
+    "hard_switch": (
+        ("stance.feedback_ramp_time_constant_s", 0.0),
+        {
+            -0.10: ("unable_to_lift", "none", False),
+            -0.05: ("stood_up", "momentum", True),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("stood_up", "stabilisation", True),
+            0.10: ("stood_up", "stabilisation", True),
+        },
+    ),
     # engine 0.6: the paper's feet pinned to the floor
     "pinned_feet": (
         ("foot.cop_limit", 0.0),

@@ -489,7 +489,8 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
         "start_set": start_file,
         "model": model.name,
         "rule": {
-            "search": "CMA-ES (cma), genes bounded, from the start set",
+            "search": "CMA-ES (cma), genes bounded, from the start set"
+            + ("; stage 2 from stage 1's set, the bounds as constraints" if settings.two_stage else ""),
             "objective": "effort + tracking of the reference motion and its speed + distance to the "
             "start set + penalties (stand, stay up, ensemble of bodies, ±push, "
             "issue 7's physiological bounds, the chair's push on the knees)",

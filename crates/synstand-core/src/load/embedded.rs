@@ -8,7 +8,7 @@ use crate::model::Model;
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../../assets/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 19] = [
+const EMBEDDED_FILES: [(&str, &str); 21] = [
     ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../assets/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../assets/reference_motion.csv")),
@@ -26,6 +26,8 @@ const EMBEDDED_FILES: [(&str, &str); 19] = [
     ("static_seat_synergies.toml", include_str!("../../assets/static_seat_synergies.toml")),
     ("pinned_feet.toml", include_str!("../../assets/pinned_feet.toml")),
     ("pinned_feet_synergies.toml", include_str!("../../assets/pinned_feet_synergies.toml")),
+    ("hard_switch.toml", include_str!("../../assets/hard_switch.toml")),
+    ("hard_switch_synergies.toml", include_str!("../../assets/hard_switch_synergies.toml")),
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
     // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
     // reference subject's ground truth.
@@ -41,8 +43,17 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 }
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 8] =
-    ["reference_impedance", "paper_literal", "own_posture", "yield_brake", "linear_stance", "per_joint_pd", "static_seat", "pinned_feet"];
+pub const VARIANTS: [&str; 9] = [
+    "reference_impedance",
+    "paper_literal",
+    "own_posture",
+    "yield_brake",
+    "linear_stance",
+    "per_joint_pd",
+    "static_seat",
+    "pinned_feet",
+    "hard_switch",
+];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {
     EMBEDDED_FILES
