@@ -11,18 +11,18 @@ import pytest
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.10 (engine 0.9's body and controllers;
-#: models/nominal_synergies.toml of the calibration rule as the best of three searches,
-#: docs/calibration.md H22; engine 0.9's set was its seed-0 search alone: fell_backward,
-#: unable_to_lift, stabilisation ×2, fell_forward; engine 0.6's is the pinned_feet variant's,
+#: δ3 (s) → (label, strategy, stays_up): engine 0.11 (the feedback ramp at engagement;
+#: models/nominal_synergies.toml of the two-stage calibration rule, docs/calibration.md H30: a
+#: prediction, measured after the adoption; it misses the paper's pattern at four of its five
+#: points). Engine 0.10's is the hard_switch variant's, engine 0.6's the pinned_feet variant's,
 #: engine 0.5's the per_joint_pd variant's, engine 0.4's the linear_stance variant's, engine 0.3's
-#: the yield_brake variant's).
+#: the yield_brake variant's.
 GOLDEN = {
-    -0.10: ("unable_to_lift", "none", False),
-    -0.05: ("stood_up", "momentum", True),
-    0.0: ("stood_up", "stabilisation", True),
-    0.05: ("stood_up", "stabilisation", True),
-    0.10: ("stood_up", "stabilisation", True),
+    -0.10: ("fell_forward", "none", False),
+    -0.05: ("fell_forward", "none", False),
+    0.0: ("stood_up", "momentum", True),
+    0.05: ("fell_forward", "none", False),
+    0.10: ("fell_forward", "none", False),
 }
 
 
@@ -34,12 +34,12 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
 
 
 def test_minus_100_ms_never_reaches_eta_and_pinned_feet_reach_it(model: synstand.Model) -> None:
-    """The paper's −100 ms never reaches η, and the default's (engine 0.10) neither; the
-    pinned_feet variant's (engine 0.6) reaches η and falls after its success (a missed claim,
-    pinned)."""
+    """The paper's −100 ms never reaches η, and the default's (engine 0.11: it falls forward
+    before; engine 0.10, the hard_switch variant: unable to lift) neither; the pinned_feet
+    variant's (engine 0.6) reaches η and falls after its success (a missed claim, pinned)."""
     eta = model.get("outcome.height_threshold_m")
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
-    assert r.outcome.label == "unable_to_lift"
+    assert r.outcome.label != "stood_up"
     assert r.outcome.metrics["max_com_height_m"] < eta
     assert not np.isfinite(r.outcome.metrics["time_com_reaches_eta_s"])
     pinned = synstand.Model.variant("pinned_feet")

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "bb972b89367aa8925faf9be1e2f55cb802c572ba70125cb4da3246c6caede05c";
+const PINNED: &str = "5a06d4be0a1ccd564171045080add6465e81214034000851aa092258797413a1";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {
