@@ -119,10 +119,14 @@ def test_two_stages_are_the_priced_search_then_the_constrained_one_from_its_set(
     these settings from that set as its file stores it; progress counts both stages; each stage
     has its own checkpoints."""
     two = replace(TINY, two_stage=True, bounds_as_constraints=True, standing_as_constraint=True)
-    first = rule.calibrate(model, replace(two, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False))
+    first = rule.calibrate(
+        model, replace(two, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False)
+    )
     second = rule.calibrate(model.replace(rule.written(first.values)), replace(two, two_stage=False))
     seen: list[tuple[int, int]] = []
-    both = rule.calibrate(model, two, checkpoint=tmp_path / "c.pkl", progress=lambda g, n, _b: seen.append((g, n)))
+    both = rule.calibrate(
+        model, two, checkpoint=tmp_path / "c.pkl", progress=lambda g, n, _b: seen.append((g, n))
+    )
     assert (both.values, both.cost) == (second.values, second.cost)
     assert rule.total_generations(two) == 4 and seen == [(g, 4) for g in range(1, 5)]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.stage1.pkl", "c.stage2.pkl"]

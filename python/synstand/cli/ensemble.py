@@ -47,7 +47,8 @@ def register(group: click.Group) -> None:
         "--rederive",
         is_flag=True,
         help="also run the body members (mass, f_max, chair, SRS) with synergies re-derived by "
-        "`synstand calibrate` (two stages of three searches, ≈ 20–30 min each on 2 cores; checkpointed in OUT/rederive/)",
+        "`synstand calibrate` (two stages of three searches, ≈ 20–30 min each on 2 cores; "
+        "checkpointed in OUT/rederive/)",
     )
     @click.option(
         "--start",

@@ -237,7 +237,9 @@ def bound_violation(r: Mapping[str, Any], i: int, model: Model, s: Settings) -> 
         (_metric(r, i, "rise_peak_chair_face_force_n"), s.face_push_limit_n),
         (max(0.0, -_metric(r, i, "floor_min_force_y_n")), s.floor_pull_limit_per_bw * body_weight_n),
     ]
-    pairs += [(_metric(r, i, f"peak_torque_muscle_{j}_nm"), b * mass) for j, b in _TORQUE_BOUND_NM_PER_KG.items()]
+    pairs += [
+        (_metric(r, i, f"peak_torque_muscle_{j}_nm"), b * mass) for j, b in _TORQUE_BOUND_NM_PER_KG.items()
+    ]
     pairs += [(_metric(r, i, f"rise_feedback_share_{j}"), 0.3) for j in JOINTS]
     # A metric that is not finite (a run that never rose) breaks its bound by 1.
     return sum(max(0.0, v / b - 1.0) if math.isfinite(v) else 1.0 for v, b in pairs)
@@ -307,7 +309,10 @@ def calibrate(
     total = total_generations(settings)
     first = replace(settings, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False)
     one = settings.restarts * settings.generations
-    stage = [checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None for k in (1, 2)]
+    stage = [
+        checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None
+        for k in (1, 2)
+    ]
     res1 = _restarts(model, first, threads, stage[0], progress, 0, total)
     start2 = model.replace(written(res1.values))
     return _restarts(start2, replace(settings, two_stage=False), threads, stage[1], progress, one, total)
