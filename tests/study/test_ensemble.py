@@ -130,10 +130,11 @@ def test_rederived_member_resumes_from_its_checkpoint(tmp_path: Path, model: syn
     redo = E.rule_rederiver(start, settings, 2, tmp_path)
     member = E.members(model)[1]
     m1 = redo(model.replace(member.changes), member)
-    (ckpt,) = tmp_path.glob("*.ckpt")
-    stamp = ckpt.stat().st_mtime_ns
+    ckpts = sorted(tmp_path.glob("*.ckpt"))  # one per stage of the rule (H30)
+    assert [p.name.split(".")[-2] for p in ckpts] == ["stage1", "stage2"]
+    stamps = [p.stat().st_mtime_ns for p in ckpts]
     m2 = redo(model.replace(member.changes), member)  # finished: read back, not searched again
-    assert ckpt.stat().st_mtime_ns == stamp
+    assert [p.stat().st_mtime_ns for p in ckpts] == stamps
     paths = [p for p, *_ in m1.params() if p.startswith("synergy.")]
     assert [m1.get(p) for p in paths] == [m2.get(p) for p in paths]
     assert any(m1.get(p) != model.get(p) for p in paths)

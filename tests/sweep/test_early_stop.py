@@ -55,13 +55,17 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
         assert (stops == "unrecoverable_exit").any(), path.stem
 
 
-@pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 112), ("onset_amplitude_s2_s3", 17650)])
+@pytest.mark.parametrize(
+    ("sweep", "point"), [("random_onsets_sobol", 1983), ("onset_amplitude_s2_s3", 46716)]
+)
 def test_recovering_run_is_not_stopped(sweep: str, point: int) -> None:
-    """Runs that leave the support area and still stand up, the two that fall out and down the
-    longest before they come back (engine 0.10: 132 ms and 120 ms, behind the heels, sinking back
-    towards the seat; the next longest of the 247 such runs in the bundled sweeps, 44 ms): the
-    hold of 50 ms of engines ≤ 0.9 stopped both as falls. Point 112 of random_onsets_sobol leaves
-    the feet at 1.55 s and succeeds at 2.08 s. (Engine 0.9: point 149 of random_onsets_sobol;
+    """Runs that leave the support area and still stand up: on engine 0.11 the two of the 909
+    such runs in the bundled sweeps (all their points run) with the longest time from the exit to
+    success in their sweeps, 0.784 s (point 1983 of random_onsets_sobol) and 0.919 s (point
+    46716 of onset_amplitude_s2_s3, the longest of all). (Engine 0.10: points 112 of
+    random_onsets_sobol and 17650 of onset_amplitude_s2_s3, the two that fell out and down the
+    longest, 132 and 120 ms, which the hold of 50 ms of engines ≤ 0.9 stopped as falls; engine
+    0.9: point 149 of random_onsets_sobol;
     engine 0.8: point 2154 of elderly; engine 0.7: point 205 of onset_d1_d3; engine 0.6: point
     43227 of onset_amplitude_s2_s3; engine 0.5: point 800 of onset_d1_d3; engine 0.4: point 2659
     of elderly; engine 0.3: point 40 of onset_d1_d3.)"""
