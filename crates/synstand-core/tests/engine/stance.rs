@@ -215,17 +215,18 @@ fn exact_nonlinear_prediction_catches_a_push_at_success() {
     );
 }
 
-/// The bumpless transfer (`stance.feedback_ramp_time_constant_s`): the run is bitwise the same
-/// up to engagement; with a hard switch (0, the default) the saturated stance command replaces
+/// The bumpless transfer (`stance.feedback_ramp_time_constant_s`, 0.2 s in the default since
+/// engine 0.11): the run is bitwise the same up to engagement; with a hard switch (0, engine
+/// ≤ 0.10, the `hard_switch` variant) the saturated stance command replaces
 /// the PID's in one step (a jump of ≥ 100 N·m at some joint on the nominal run), while with
 /// T = 0.2 s no step of the first 50 ms of stance changes the postural torque by a tenth of that
 /// (β grows by ≈ h/T = 0.5 % a step); β is 0 at engagement and 1, to the last bit, long after.
 #[test]
 fn feedback_ramp_hands_the_postural_torque_over_without_a_jump() {
-    let hard = Model::default();
-    assert_eq!(hard.get_param("stance.feedback_ramp_time_constant_s").unwrap(), 0.0);
-    let mut ramp = hard.clone();
-    ramp.set_param("stance.feedback_ramp_time_constant_s", 0.2).unwrap();
+    let ramp = Model::default();
+    assert_eq!(ramp.get_param("stance.feedback_ramp_time_constant_s").unwrap(), 0.2);
+    let mut hard = ramp.clone();
+    hard.set_param("stance.feedback_ramp_time_constant_s", 0.0).unwrap();
     let run = |m: Model| simulate(&Engine::new(m), Some(3.0), true);
     let (a, b) = (run(hard), run(ramp));
     let te = a.outcome.metric("stance_engaged_time_s").unwrap();
