@@ -297,10 +297,11 @@ def calibrate(
     progress: Callable[[int, int, float], None] | None = None,
 ) -> Result:
     """Run the rule from `model`'s synergies (the start set). `progress(gen, total, best)` is
-    called after each generation (counted over all `settings.restarts` searches). With
-    `checkpoint`, the search state is saved after every generation and a run resumes from it
-    (same settings and model required); with several restarts each search has its own file,
-    `<stem>.seed<S><suffix>` beside it."""
+    called after each generation (counted over all `settings.restarts` searches of every stage,
+    `total_generations`). With `checkpoint`, the search state is saved after every generation
+    and a run resumes from it (same settings and model required); each search has its own file
+    beside it, `<stem>[.stage<N>][.seed<S>]<suffix>` (the stage with `two_stage`, the seed with
+    several restarts)."""
     if settings.restarts < 1:
         raise _core.SynstandError(f"restarts = {settings.restarts}: allowed is an integer ≥ 1 (searches)")
     if not settings.two_stage:
