@@ -62,7 +62,7 @@ def register(group: click.Group) -> None:
         type=click.Path(dir_okay=False, path_type=Path),
         default=None,
         help="search state saved after every generation; an existing one is resumed "
-        "(with --restarts > 1, one file per search: STEM.seedS.SUFFIX)",
+        "(one file per stage and search: STEM.stageN.seedS.SUFFIX)",
     )
     @FORCE_OPTION
     def calibrate_cmd(
