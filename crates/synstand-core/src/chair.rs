@@ -62,22 +62,25 @@ pub fn knee_contact_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, 
 /// outside the block): what a face that holds must keep small (issue 11 item 4).
 #[inline(always)]
 pub fn knee_face_depth(c: &Chair, chain: &Chain, k: &Kinematics) -> f64 {
+    knee_in_block(c, chain, k).map_or(0.0, |knee| c.seat_x_max_m - knee.x)
+}
+
+/// The knee's position while it is inside the chair's block (below the seat, within its span),
+/// else None.
+#[inline(always)]
+fn knee_in_block(c: &Chair, chain: &Chain, k: &Kinematics) -> Option<Vec2> {
     let l0 = chain.length[0];
     let knee = chain.ankle + Vec2::new(l0 * k.sin[0], l0 * k.cos[0]);
-    if !c.enabled || knee.y >= c.height_m || knee.x >= c.seat_x_max_m || knee.x < c.seat_x_min_m {
-        return 0.0;
-    }
-    c.seat_x_max_m - knee.x
+    // Tested as "outside", so that a non-finite position is not silently taken as no contact.
+    let outside = !c.enabled || knee.y >= c.height_m || knee.x >= c.seat_x_max_m || knee.x < c.seat_x_min_m;
+    (!outside).then_some(knee)
 }
 
 /// `knee_contact_torques` while the knee is inside the chair's block, else None.
 #[inline(always)]
 fn knee_contact(c: &Chair, chain: &Chain, k: &Kinematics) -> Option<(Vec4, f64)> {
+    let knee = knee_in_block(c, chain, k)?;
     let l0 = chain.length[0];
-    let knee = chain.ankle + Vec2::new(l0 * k.sin[0], l0 * k.cos[0]);
-    if !c.enabled || knee.y >= c.height_m || knee.x >= c.seat_x_max_m || knee.x < c.seat_x_min_m {
-        return None;
-    }
     let knee_vx = l0 * k.cos[0] * k.phid[0];
     let fx = (c.face_stiffness_npm * (c.seat_x_max_m - knee.x) - c.face_damping_nspm * knee_vx).max(0.0);
     // ∂knee/∂φ_shank = L_shank (cos φ, −sin φ), and φ_shank = θ_ankle.

@@ -383,7 +383,7 @@ impl StanceDesign {
     #[inline(always)]
     pub fn feedback_level(&self, engaged_s: f64, t: f64) -> f64 {
         if self.feedback_ramp_time_constant_s > 0.0 {
-            1.0 - crate::fastexp::exp(-(t - engaged_s) / self.feedback_ramp_time_constant_s)
+            ramp_in(engaged_s, t, self.feedback_ramp_time_constant_s)
         } else {
             1.0
         }
@@ -395,9 +395,15 @@ impl StanceDesign {
         if t < engaged_s {
             0.0
         } else {
-            1.0 - crate::fastexp::exp(-(t - engaged_s) / self.tone_time_constant_s)
+            ramp_in(engaged_s, t, self.tone_time_constant_s)
         }
     }
+}
+
+/// A first-order ramp from 0 at `engaged_s` towards 1, 1 − e^{−(t − t_e)/T}.
+#[inline(always)]
+fn ramp_in(engaged_s: f64, t: f64, time_constant_s: f64) -> f64 {
+    1.0 - crate::fastexp::exp(-(t - engaged_s) / time_constant_s)
 }
 
 /// What the derivative needs of the stance stage at a time: when it engaged (∞ before) and
