@@ -176,9 +176,7 @@ def test_the_rise_peak_joint_speed_costs_its_excess_over_the_bound(model: synsta
 
 def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Model) -> None:
     """H18's term: weight × the nominal rise's peak push of the chair's front face / body weight."""
-    segments = ("shank", "thigh", "pelvis", "hat")
-    mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
-    body_weight_n = mass * model.get("body.gravity_mps2")
+    body_weight_n = rule.body_mass_kg(model) * model.get("body.gravity_mps2")
     for s in (PRICES, replace(PRICES, chair_face_weight_per_bw=0.0)):
         extra = _nominal_cost(model, "rise_peak_chair_face_force_n", body_weight_n, s)
         base = _nominal_cost(model, "rise_peak_chair_face_force_n", 0.0, s)
@@ -188,9 +186,7 @@ def test_the_chair_face_push_costs_its_weight_per_body_weight(model: synstand.Mo
 def test_the_floor_pull_costs_its_weight_per_body_weight(model: synstand.Model) -> None:
     """H26's term: weight × the floor's largest pull on the feet / body weight; a floor that only
     pushes costs nothing."""
-    segments = ("shank", "thigh", "pelvis", "hat")
-    mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
-    body_weight_n = mass * model.get("body.gravity_mps2")
+    body_weight_n = rule.body_mass_kg(model) * model.get("body.gravity_mps2")
     for s in (replace(PRICES, floor_pull_weight_per_bw=0.0), PRICES):
         pull = _nominal_cost(model, "floor_min_force_y_n", -0.5 * body_weight_n, s)
         push = _nominal_cost(model, "floor_min_force_y_n", 300.0, s)
@@ -214,9 +210,7 @@ def test_bounds_as_constraints_rank_a_violation_below_every_kept_bound(model: sy
             diff = _nominal_cost(model, metric, value, on) - _nominal_cost(model, metric, value, off)
             assert diff == pytest.approx(extra, rel=1e-9, abs=1e-9), (metric, value)
     # The floor's pull: its bound is a share of body weight, a push never breaks it.
-    segments = ("shank", "thigh", "pelvis", "hat")
-    mass = sum(model.get(f"segments.{s}.mass_kg") for s in segments) + model.get("body.feet_mass_kg")
-    body_weight_n = mass * model.get("body.gravity_mps2")
+    body_weight_n = rule.body_mass_kg(model) * model.get("body.gravity_mps2")
     for force_n, extra in ((300.0, 0.0), (-0.04 * body_weight_n, 0.0), (-0.1 * body_weight_n, 2.0)):
         diff = _nominal_cost(model, "floor_min_force_y_n", force_n, on) - _nominal_cost(
             model, "floor_min_force_y_n", force_n, off

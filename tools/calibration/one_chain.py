@@ -74,9 +74,7 @@ def main(argv: list[str] | None = None) -> None:
         for name, p in (("truth", truth), ("extracted", extracted), ("nominal", nominal))
     ]
     m = synstand.simulate(default.with_synergies(nominal)).outcome.metrics
-    body_kg = sum(default.get(f"segments.{s}.mass_kg") for s in ensemble.SEGMENTS) + default.get(
-        "body.feet_mass_kg"
-    )
+    body_kg = rule.body_mass_kg(default)
     lines = [ensemble.markdown(results), "", "Nominal run (δ3 = 0) of the chain's nominal set:", ""]
     lines += [f"- {k}: {m[k]:.4g}" for k in PHYSIOLOGY]
     lines.append(f"- body mass {body_kg:.1f} kg (per-leg torque = joint torque / 2 / mass)")

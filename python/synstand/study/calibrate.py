@@ -220,19 +220,31 @@ def _metric(r: Mapping[str, Any], i: int, name: str) -> float:
 BOUND_OFFSET = 1000.0
 
 
+#: Issue 7's other bounds on the nominal run: peak activation, each rise feedback share, and the
+#: delay-free element's dissipation per unit of the muscles' positive work.
+_ACTIVATION_BOUND = 0.8
+_SHARE_BOUND = 0.3
+_DISSIPATION_BOUND = 0.2
+
+
+def body_mass_kg(model: Model) -> float:
+    """The body's mass: the four moving segments and the fixed feet (kg)."""
+    segments = ("shank", "thigh", "pelvis", "hat")
+    return sum(model.get(f"segments.{seg}.mass_kg") for seg in segments) + model.get("body.feet_mass_kg")
+
+
 def bound_violation(r: Mapping[str, Any], i: int, model: Model, s: Settings) -> float:
     """How far the nominal run `r[i]` is outside the physiological bounds, Σ (value / bound − 1)⁺
     over issue 7's (peak activation 0.8; peak muscle torque 1.0 / 1.5 / 1.5 N·m/kg per leg;
     each rise feedback share 0.3; the element's dissipation 20 % of the muscles' positive work)
     and the rule's (`speed_limit_radps`, `face_push_limit_n`, `floor_pull_limit_per_bw`); 0 when
     it keeps every one."""
-    segments = ("shank", "thigh", "pelvis", "hat")
-    mass = sum(model.get(f"segments.{seg}.mass_kg") for seg in segments) + model.get("body.feet_mass_kg")
+    mass = body_mass_kg(model)
     body_weight_n = mass * model.get("body.gravity_mps2")
     work = max(_metric(r, i, "rise_muscle_positive_work_j"), 1e-9)
     pairs = [
-        (_metric(r, i, "peak_activation"), 0.8),
-        (_metric(r, i, "rise_element_dissipation_j") / work, 0.2),
+        (_metric(r, i, "peak_activation"), _ACTIVATION_BOUND),
+        (_metric(r, i, "rise_element_dissipation_j") / work, _DISSIPATION_BOUND),
         (_metric(r, i, "rise_peak_joint_speed_radps"), s.speed_limit_radps),
         (_metric(r, i, "rise_peak_chair_face_force_n"), s.face_push_limit_n),
         (max(0.0, -_metric(r, i, "floor_min_force_y_n")), s.floor_pull_limit_per_bw * body_weight_n),
@@ -240,7 +252,7 @@ def bound_violation(r: Mapping[str, Any], i: int, model: Model, s: Settings) -> 
     pairs += [
         (_metric(r, i, f"peak_torque_muscle_{j}_nm"), b * mass) for j, b in _TORQUE_BOUND_NM_PER_KG.items()
     ]
-    pairs += [(_metric(r, i, f"rise_feedback_share_{j}"), 0.3) for j in JOINTS]
+    pairs += [(_metric(r, i, f"rise_feedback_share_{j}"), _SHARE_BOUND) for j in JOINTS]
     # A metric that is not finite (a run that never rose) breaks its bound by 1.
     return sum(max(0.0, v / b - 1.0) if math.isfinite(v) else 1.0 for v, b in pairs)
 
@@ -249,8 +261,7 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
     """The objective's task and physiology terms for candidate `i` (the distance term is added by
     the caller): `runs` are the sweep-engine results of every scenario, in `scenarios` order."""
     horizon = model.get("simulation.duration_s")
-    segments = ("shank", "thigh", "pelvis", "hat")
-    mass = sum(model.get(f"segments.{seg}.mass_kg") for seg in segments) + model.get("body.feet_mass_kg")
+    mass = body_mass_kg(model)
     c = 0.0
     for k, r in enumerate(runs):
         stood = int(r["label"][i]) == _STOOD_UP
@@ -275,13 +286,13 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             pull = max(0.0, -_metric(r, i, "floor_min_force_y_n")) / (mass * model.get("body.gravity_mps2"))
             c += s.floor_pull_weight_per_bw * (pull if math.isfinite(pull) else 0.0)
             c += s.range_excursion_weight_per_rad * _metric(r, i, "rise_peak_range_excursion_rad")
-            c += 50.0 * max(0.0, _metric(r, i, "peak_activation") - 0.8)
+            c += 50.0 * max(0.0, _metric(r, i, "peak_activation") - _ACTIVATION_BOUND)
             for j, per_kg in _TORQUE_BOUND_NM_PER_KG.items():
                 c += 0.2 * max(0.0, _metric(r, i, f"peak_torque_muscle_{j}_nm") - per_kg * mass)
             for j in JOINTS:
-                c += 50.0 * max(0.0, _metric(r, i, f"rise_feedback_share_{j}") - 0.3)
+                c += 50.0 * max(0.0, _metric(r, i, f"rise_feedback_share_{j}") - _SHARE_BOUND)
             work = max(_metric(r, i, "rise_muscle_positive_work_j"), 1e-9)
-            c += 50.0 * max(0.0, _metric(r, i, "rise_element_dissipation_j") / work - 0.2)
+            c += 50.0 * max(0.0, _metric(r, i, "rise_element_dissipation_j") / work - _DISSIPATION_BOUND)
             if s.bounds_as_constraints:
                 v = bound_violation(r, i, model, s)
                 v += 1.0 if s.standing_as_constraint and not (stood and up) else 0.0
