@@ -37,9 +37,9 @@ def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
     reason=(
         "known gap (issue 11 item 4, docs/calibration.md H23): the default's front face is the "
         "seat's 10 kN/m, and the knee sinks up to 10.3 cm into it (engine 0.11, δ3 = -150 ms); "
-        "on engine 0.10 a face that holds it (1 MN/m) turned those runs into rises wedged on the "
-        "shins, and the rule's three searches on that body ended at costs 99.8-109 against the "
-        "shipped set's 52.10 there"
+        "on a face that holds it the rule's set rises off the shins: on engine 0.10 at 1 MN/m "
+        "(H23, 482 N on the face), on engine 0.11 at 300 kN/m (H31: stage 1's set 253 N, and "
+        "stage 2 found no set inside the bounds in 600 generations)"
     ),
 )
 def test_the_default_keeps_the_knee_out_of_the_chair() -> None:
