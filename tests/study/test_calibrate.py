@@ -218,6 +218,29 @@ def test_bounds_as_constraints_rank_a_violation_below_every_kept_bound(model: sy
         assert diff == pytest.approx(extra * rule.BOUND_OFFSET if extra else 0.0, rel=1e-9, abs=1e-9)
 
 
+def test_face_as_constraint_ranks_a_push_over_the_limit_below_every_other_with_prices(
+    model: synstand.Model,
+) -> None:
+    """H32's switch: with the other bounds as prices, a nominal rise whose face push exceeds the
+    limit costs BOUND_OFFSET × (1 + excess / limit) more, one at or below it nothing more, and the
+    other bounds stay prices; with the bounds as constraints it changes nothing (the face is one
+    of them)."""
+    on = replace(PRICES, face_as_constraint=True)
+    limit = on.face_push_limit_n
+    for push_n, extra in ((0.0, 0.0), (limit, 0.0), (3.0 * limit, rule.BOUND_OFFSET * 3.0)):
+        diff = _nominal_cost(model, "rise_peak_chair_face_force_n", push_n, on) - _nominal_cost(
+            model, "rise_peak_chair_face_force_n", push_n, PRICES
+        )
+        assert diff == pytest.approx(extra, rel=1e-9, abs=1e-9), push_n
+    for metric, value in (("peak_activation", 0.9), ("rise_feedback_share_ankle", 0.5)):
+        assert _nominal_cost(model, metric, value, on) == _nominal_cost(model, metric, value, PRICES)
+    both = replace(PRICES, bounds_as_constraints=True)
+    both_and_face = replace(both, face_as_constraint=True)
+    for push_n in (0.0, 3.0 * limit):
+        with_face = _nominal_cost(model, "rise_peak_chair_face_force_n", push_n, both_and_face)
+        assert with_face == _nominal_cost(model, "rise_peak_chair_face_force_n", push_n, both)
+
+
 def test_standing_as_constraint_breaks_by_one_when_the_nominal_falls(model: synstand.Model) -> None:
     """H30's rule: with the bounds as constraints, a nominal run that does not stay up breaks a
     constraint by 1 (BOUND_OFFSET × 2 more), one that stands and stays up by 0."""

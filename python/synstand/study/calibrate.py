@@ -105,6 +105,12 @@ class Settings:
     #: horizon breaks a constraint too, by 1 (docs/calibration.md H30: under H29's rule a set that
     #: keeps the bounds and falls beat one that stands and breaks them by a little).
     standing_as_constraint: bool = True
+    #: The chair face's push above `face_push_limit_n` as a constraint even where the other bounds
+    #: are prices (so in stage 1 too): a candidate over it costs `BOUND_OFFSET` × (1 + its excess
+    #: per limit) more (docs/calibration.md H32: on a face that holds the knee, H23 and H31, the
+    #: priced first stage ended rising off the shins and the second could not leave it). Off: the
+    #: face is a price in stage 1 (≤ H31).
+    face_as_constraint: bool = False
     #: Two stages (docs/calibration.md H30): first a search with the bounds as prices alone (these
     #: settings with `bounds_as_constraints` and `standing_as_constraint` off) from the start set,
     #: then the search with these settings from the first stage's set (its genes and its distance
@@ -296,6 +302,10 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
             if s.bounds_as_constraints:
                 v = bound_violation(r, i, model, s)
                 v += 1.0 if s.standing_as_constraint and not (stood and up) else 0.0
+                c += BOUND_OFFSET * (1.0 + v) if v > 0.0 else 0.0
+            elif s.face_as_constraint:  # the face alone (`bound_violation` counts it with the rest)
+                push_n = _metric(r, i, "rise_peak_chair_face_force_n")
+                v = max(0.0, push_n / s.face_push_limit_n - 1.0) if math.isfinite(push_n) else 1.0
                 c += BOUND_OFFSET * (1.0 + v) if v > 0.0 else 0.0
     return c
 
