@@ -25,8 +25,8 @@ TINY = rule.Settings(
     ensemble=((), (("muscle_law.strength_scale", 0.95),)),
     two_stage=False,
 )
-#: The rule with its bounds as prices alone (its first stage): each term's weight shows in the cost.
-PRICES = rule.Settings(bounds_as_constraints=False, standing_as_constraint=False)
+#: The rule with its bounds as prices alone (its first stage before H32): each term's weight shows in the cost.
+PRICES = rule.Settings(bounds_as_constraints=False, standing_as_constraint=False, face_as_constraint=False)
 
 
 def test_the_rule_reads_no_onset_shift(model: synstand.Model) -> None:

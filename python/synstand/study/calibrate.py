@@ -30,7 +30,9 @@ Fig. 8: it reads no `synergy.*.onset_shift_s` and no label of a shifted run.
   with the bounds, and standing up and staying up, as constraints (Deb 2000's feasibility rule:
   a candidate outside them ranks below every one inside; H29). As prices alone the search
   traded a bound for effort and tracking (H25–H28); as constraints from the start set it found a
-  set inside them in one search of three, and that set fell (H29).
+  set inside them in one search of three, and that set fell (H29). The chair face's push is a
+  constraint in both stages (H32): on a face that holds the knee, a priced first stage ended
+  rising off the shins and the second could not leave it (H23, H31).
 
 The choices and the dated log of any change to the rule: docs/calibration.md.
 """
@@ -110,7 +112,7 @@ class Settings:
     #: per limit) more (docs/calibration.md H32: on a face that holds the knee, H23 and H31, the
     #: priced first stage ended rising off the shins and the second could not leave it). Off: the
     #: face is a price in stage 1 (≤ H31).
-    face_as_constraint: bool = False
+    face_as_constraint: bool = True
     #: Two stages (docs/calibration.md H30): first a search with the bounds as prices alone (these
     #: settings with `bounds_as_constraints` and `standing_as_constraint` off) from the start set,
     #: then the search with these settings from the first stage's set (its genes and its distance
