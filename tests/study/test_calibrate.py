@@ -25,7 +25,7 @@ TINY = rule.Settings(
     ensemble=((), (("muscle_law.strength_scale", 0.95),)),
     two_stage=False,
 )
-#: The rule with its bounds as prices alone (its first stage before H32): each term's weight shows in the cost.
+#: The rule with its bounds as prices alone (its first stage before H32): the weights show in the cost.
 PRICES = rule.Settings(bounds_as_constraints=False, standing_as_constraint=False, face_as_constraint=False)
 
 
