@@ -8,7 +8,7 @@ use crate::model::Model;
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../../assets/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 21] = [
+const EMBEDDED_FILES: [(&str, &str); 23] = [
     ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../assets/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../assets/reference_motion.csv")),
@@ -28,6 +28,8 @@ const EMBEDDED_FILES: [(&str, &str); 21] = [
     ("pinned_feet_synergies.toml", include_str!("../../assets/pinned_feet_synergies.toml")),
     ("hard_switch.toml", include_str!("../../assets/hard_switch.toml")),
     ("hard_switch_synergies.toml", include_str!("../../assets/hard_switch_synergies.toml")),
+    ("soft_face.toml", include_str!("../../assets/soft_face.toml")),
+    ("soft_face_synergies.toml", include_str!("../../assets/soft_face_synergies.toml")),
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
     // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
     // reference subject's ground truth.
@@ -43,7 +45,7 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 }
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 9] = [
+pub const VARIANTS: [&str; 10] = [
     "reference_impedance",
     "paper_literal",
     "own_posture",
@@ -53,6 +55,7 @@ pub const VARIANTS: [&str; 9] = [
     "static_seat",
     "pinned_feet",
     "hard_switch",
+    "soft_face",
 ];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {
