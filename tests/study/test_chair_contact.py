@@ -10,7 +10,8 @@ import pytest
 
 import synstand
 
-#: The shifts whose knee swings back against the face (engine 0.10: 8–11 cm deep at 10 kN/m).
+#: The shifts whose knee swings back against the face (engine 0.10: 8–11 cm deep at 10 kN/m; engine
+#: 0.12: 1.25–1.33 cm at 300 kN/m).
 SHIFTS_S = (-0.15, -0.125, -0.10, -0.075, 0.15)
 
 
@@ -35,11 +36,9 @@ def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "known gap (issue 11 item 4, docs/calibration.md H23): the default's front face is the "
-        "seat's 10 kN/m, and the knee sinks up to 10.3 cm into it (engine 0.11, δ3 = -150 ms); "
-        "on a face that holds it the rule's set rises off the shins: on engine 0.10 at 1 MN/m "
-        "(H23, 482 N on the face), on engine 0.11 at 300 kN/m (H31: stage 1's set 253 N, and "
-        "stage 2 found no set inside the bounds in 600 generations)"
+        "known gap (issue 11 item 4, docs/calibration.md H23, H31, H32): engine 0.12's face (300 "
+        "kN/m) holds the knee within 1.33 cm (δ3 = -125 ms), deeper than 1 cm only during the "
+        "12-15 ms of an impact (peaks 4.7 kN); engine 0.11's 10 kN/m face let it sink 10.3 cm"
     ),
 )
 def test_the_default_keeps_the_knee_out_of_the_chair() -> None:
