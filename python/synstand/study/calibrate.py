@@ -241,6 +241,12 @@ def body_mass_kg(model: Model) -> float:
     return sum(model.get(f"segments.{seg}.mass_kg") for seg in segments) + model.get("body.feet_mass_kg")
 
 
+def _excess(value: float, bound: float) -> float:
+    """How far `value` is beyond `bound`, (value / bound − 1)⁺; a value that is not finite (a run
+    that never rose) breaks its bound by 1."""
+    return max(0.0, value / bound - 1.0) if math.isfinite(value) else 1.0
+
+
 def bound_violation(r: Mapping[str, Any], i: int, model: Model, s: Settings) -> float:
     """How far the nominal run `r[i]` is outside the physiological bounds, Σ (value / bound − 1)⁺
     over issue 7's (peak activation 0.8; peak muscle torque 1.0 / 1.5 / 1.5 N·m/kg per leg;
@@ -261,8 +267,7 @@ def bound_violation(r: Mapping[str, Any], i: int, model: Model, s: Settings) -> 
         (_metric(r, i, f"peak_torque_muscle_{j}_nm"), b * mass) for j, b in _TORQUE_BOUND_NM_PER_KG.items()
     ]
     pairs += [(_metric(r, i, f"rise_feedback_share_{j}"), _SHARE_BOUND) for j in JOINTS]
-    # A metric that is not finite (a run that never rose) breaks its bound by 1.
-    return sum(max(0.0, v / b - 1.0) if math.isfinite(v) else 1.0 for v, b in pairs)
+    return sum(_excess(v, b) for v, b in pairs)
 
 
 def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Model, s: Settings) -> float:
@@ -306,8 +311,7 @@ def cost_of(runs: Sequence[Mapping[str, Any]], i: int, n_bodies: int, model: Mod
                 v += 1.0 if s.standing_as_constraint and not (stood and up) else 0.0
                 c += BOUND_OFFSET * (1.0 + v) if v > 0.0 else 0.0
             elif s.face_as_constraint:  # the face alone (`bound_violation` counts it with the rest)
-                push_n = _metric(r, i, "rise_peak_chair_face_force_n")
-                v = max(0.0, push_n / s.face_push_limit_n - 1.0) if math.isfinite(push_n) else 1.0
+                v = _excess(_metric(r, i, "rise_peak_chair_face_force_n"), s.face_push_limit_n)
                 c += BOUND_OFFSET * (1.0 + v) if v > 0.0 else 0.0
     return c
 
