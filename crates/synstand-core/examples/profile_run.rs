@@ -1,7 +1,10 @@
 //! A fixed workload for instruction-count profiling (issue 15 item 3): 3 s runs of the default
 //! model or of the passive skeleton, without recording, e.g.
 //!   cargo build --release --example profile_run -p synstand-core
-//!   valgrind --tool=callgrind --toggle-collect='*simulate*' target/release/examples/profile_run default 1
+//!   valgrind --tool=callgrind --toggle-collect='synstand_core::sim::simulate' target/release/examples/profile_run default 1
+//! (the exact name: a glob such as '*simulate*' also matches `simulate_avx2` and the RK4 closure, and
+//! each match toggles collection, so the stance stage's window inside `simulate_avx2` went
+//! uncounted: 37.6 M instead of 59.4 M for the default on engine 0.12).
 //! Arguments: `default` | `passive` | a model variant (the model), the number of runs (1), and
 //! `hash` to print the SHA-256 of the run's recorded trajectory besides its outcome (one more
 //! run, recorded, outside the profiled loop), so that two builds can be compared bit for bit.
