@@ -2,9 +2,10 @@
 
 use crate::chair::{knee_contact_torques, knee_face_depth};
 use crate::foot;
-use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT};
+use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT, STRETCH_AT};
 use crate::integrator::rk4_step;
 use crate::model::{ComBody, Model, Reference, Resistance, N_MUSCLES};
+use crate::muscle::Vec12;
 use crate::outcome::{Outcome, Sample, StopReason, Tracker};
 use crate::postural::DelayLine;
 use crate::reference;
@@ -270,8 +271,13 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
             // The stance stage measures every step (its prediction needs the history before
             // it engages) and commands once engaged.
             mem.record_state(d, &part(&x, 0), &part(&x, 1));
+            if d.srs_in_model {
+                let stretch = Vec12::from_fn(|i, _| x[STRETCH_AT + i]);
+                let bond = Vec12::from_fn(|i, _| x[BOND_AT + i]);
+                mem.record_srs(&stretch, &bond);
+            }
             if engaged {
-                (ctl.stance.torque, ctl.stance.clipped, ctl.stance.tone) = mem.command_with(d, m, &e.chain, &e.muscles);
+                (ctl.stance.torque, ctl.stance.clipped, ctl.stance.tone) = mem.command_with(d, m, &e.chain, &e.muscles, &e.srs);
             }
         }
         if n == steps {

@@ -35,6 +35,7 @@
 
 use crate::chair::chair_torques;
 use crate::foot::{self, FootStatics};
+use crate::intrinsic::SrsSet;
 use crate::inverse::solve_activations;
 use crate::model::{Model, N_MUSCLES};
 use crate::muscle::{Mat4x12, MuscleSet, Vec12};
@@ -48,6 +49,9 @@ pub type Vec8 = SVector<f64, 8>;
 pub type Mat8 = SMatrix<f64, 8, 8>;
 pub type Mat8x4 = SMatrix<f64, 8, 4>;
 pub type Mat4x8 = SMatrix<f64, 4, 8>;
+/// The internal model's state with the short-range stiffness: θ, θ̇, the 12 stretches s, the 12
+/// bond fractions b (the body's own, forward.rs).
+pub type Vec32 = SVector<f64, 32>;
 
 /// Parameters of the stage (`[stance]` in the model file).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -103,6 +107,17 @@ pub struct Stance {
     /// does; off, the internal model's feet are pinned (engine ≤ 0.7).
     #[serde(default)]
     pub foot_in_model: bool,
+    /// The nonlinear internal model has the short-range stiffness of the body's muscles
+    /// (intrinsic.rs), started from the element's stretches and bond fractions of the delayed
+    /// step: without it the model is softer than the body by the element's stiffness, and quiet
+    /// stance settles into a 4 Hz limit cycle whose amplitude is set by the element's yield
+    /// (docs/calibration.md, H34); off, the element is left to the measurement (engine ≤ 0.12).
+    #[serde(default)]
+    pub srs_in_model: bool,
+    /// Between the window's predictions, advance the prediction by the nonlinear internal model
+    /// (one RK4 step per step with the copied command) instead of the linear one.
+    #[serde(default)]
+    pub nonlinear_advance: bool,
 }
 
 impl Default for Stance {
@@ -126,6 +141,8 @@ impl Default for Stance {
             feedback_ramp_time_constant_s: 0.0,
             handover: false,
             foot_in_model: false,
+            srs_in_model: false,
+            nonlinear_advance: false,
         }
     }
 }
@@ -150,6 +167,10 @@ pub struct StanceDesign {
     pub input_response: Vec<Mat8x4>,
     pub predictive: bool,
     pub handover: bool,
+    /// The nonlinear internal model has the short-range stiffness (`Stance::srs_in_model`).
+    pub srs_in_model: bool,
+    /// Advance the prediction nonlinearly between windows (`Stance::nonlinear_advance`).
+    pub nonlinear_advance: bool,
     /// Steps between nonlinear predictions; 0 = linear.
     pub nonlinear_every: usize,
     /// The nonlinear model's RK4 step over the window, in integration steps (≥ 1).
@@ -195,6 +216,35 @@ fn plant_xdot(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, tau: &
     Some(Vec8::from_fn(|i, _| if i < 4 { qd[i] } else { qdd[i - 4] }))
 }
 
+/// ẋ of the internal model with the short-range stiffness (`stance.srs_in_model`), x = (θ, θ̇,
+/// s, b): the element's torque enters as in the body (forward.rs, the ankle's share included),
+/// its stretches and bond fractions follow intrinsic.rs at the copied activations.
+#[inline(always)]
+fn plant_xdot_srs(m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet, act: &Vec12, tau: &Vec4, x: &Vec32) -> Option<Vec32> {
+    let q = Vec4::new(x[0], x[1], x[2], x[3]);
+    let qd = Vec4::new(x[4], x[5], x[6], x[7]);
+    let stretch = Vec12::from_fn(|i, _| x[8 + i]);
+    let bond = Vec12::from_fn(|i, _| x[20 + i]);
+    let element = srs.evaluate(act, &stretch, &bond, &qd);
+    let qdd = plant_qdd(m, chain, muscles, act, &q, &qd, &(tau + element.torque))?;
+    Some(Vec32::from_fn(|i, _| match i {
+        0..=3 => qd[i],
+        4..=7 => qdd[i - 4],
+        8..=19 => element.stretch_rate[i - 8],
+        _ => element.bond_rate[i - 20],
+    }))
+}
+
+/// `window_rk4_step` for the internal model with the short-range stiffness.
+#[inline(always)]
+fn window_rk4_step_srs(m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet, act: &Vec12, tau: &Vec4, x: &Vec32, h: f64) -> Option<Vec32> {
+    let k1 = plant_xdot_srs(m, chain, muscles, srs, act, tau, x)?;
+    let k2 = plant_xdot_srs(m, chain, muscles, srs, act, tau, &(*x + k1 * (0.5 * h)))?;
+    let k3 = plant_xdot_srs(m, chain, muscles, srs, act, tau, &(*x + k2 * (0.5 * h)))?;
+    let k4 = plant_xdot_srs(m, chain, muscles, srs, act, tau, &(*x + k3 * h))?;
+    Some(*x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0))
+}
+
 /// One step of `integrator::rk4_step` (the same formula, term for term) for the internal model.
 ///
 /// Written out instead of passing `plant_xdot` to `rk4_step` in a closure: a closure is compiled
@@ -209,6 +259,12 @@ fn window_rk4_step(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, t
     let k3 = plant_xdot(m, chain, muscles, act, tau, &(*x + k2 * (0.5 * h)))?;
     let k4 = plant_xdot(m, chain, muscles, act, tau, &(*x + k3 * h))?;
     Some(*x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0))
+}
+
+/// x − (θ_eq, 0) of the full state's first eight components: the prediction as the LQR sees it.
+#[inline(always)]
+fn relative(d: &StanceDesign, x: &Vec32) -> Vec8 {
+    Vec8::from_fn(|i, _| if i < 4 { x[i] - d.q_eq[i] } else { x[i] })
 }
 
 /// e^{M} for a small square matrix by scaling and squaring of its Taylor series.
@@ -367,6 +423,8 @@ impl StanceDesign {
             input_response,
             predictive: p.predictive,
             handover: p.handover,
+            srs_in_model: p.srs_in_model && m.intrinsic.enabled,
+            nonlinear_advance: p.nonlinear_advance,
             nonlinear_every: p.nonlinear_every_steps.round() as usize,
             nonlinear_step: (if p.nonlinear_step_steps > 0.0 { p.nonlinear_step_steps } else { p.nonlinear_every_steps }).round().max(1.0)
                 as usize,
@@ -431,8 +489,14 @@ pub struct StanceMemory {
     /// The raw efference copy for the nonlinear internal model: postural torque, activations.
     torques: Vec<Vec4>,
     acts: Vec<Vec12>,
+    /// The short-range stiffness's stretches and bond fractions of each step (with
+    /// `srs_in_model`; empty otherwise).
+    srs_states: Vec<(Vec12, Vec12)>,
     /// (step of the last nonlinear prediction, step of `x̂`, x̂): the prediction advanced since.
     last_nonlinear: Option<(usize, usize, Vec8)>,
+    /// The full state (absolute angles, the element's) of the last prediction, for the nonlinear
+    /// advance.
+    last_full: Vec32,
     /// Steps pushed so far.
     len: usize,
 }
@@ -445,7 +509,9 @@ impl StanceMemory {
             inputs: vec![Vec4::zeros(); cap],
             torques: vec![Vec4::zeros(); cap],
             acts: vec![Vec12::zeros(); cap],
+            srs_states: if d.srs_in_model { vec![(Vec12::zeros(), Vec12::zeros()); cap] } else { Vec::new() },
             last_nonlinear: None,
+            last_full: Vec32::zeros(),
             len: 0,
         }
     }
@@ -457,6 +523,16 @@ impl StanceMemory {
         let dq = q - d.q_eq;
         self.states[slot] = Vec8::from_fn(|i, _| if i < 4 { dq[i] } else { qd[i - 4] });
         self.len += 1;
+    }
+
+    /// Record the short-range stiffness's state at the start of step n, the newest state's
+    /// step (with `srs_in_model`; a no-op otherwise).
+    #[inline(always)]
+    pub fn record_srs(&mut self, stretch: &Vec12, bond: &Vec12) {
+        if !self.srs_states.is_empty() {
+            let slot = (self.len - 1) % self.srs_states.len();
+            self.srs_states[slot] = (*stretch, *bond);
+        }
     }
 
     /// Record the efference copy held over step n (the newest state's step): the postural
@@ -480,32 +556,59 @@ impl StanceMemory {
     }
 
     /// x̂_n by the nonlinear internal model: from the measured x_{n−L}, RK4 steps of k·h with the
-    /// copied postural torques and activations held over each (the short-range stiffness and a
-    /// push are not in the model, as in the linear design).
+    /// copied postural torques and activations held over each (a push is not in the model; the
+    /// short-range stiffness is, with `srs_in_model`, from its state of step n − L).
     #[inline(always)]
-    pub fn predict_nonlinear(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet) -> Option<Vec8> {
+    pub fn predict_nonlinear(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet) -> Option<Vec8> {
+        self.window_end(d, m, chain, muscles, srs).map(|x| relative(d, &x))
+    }
+
+    /// The window's end state x̂_n in absolute angles, with the element's stretches and bond
+    /// fractions (zero when the model has no element).
+    #[inline(always)]
+    fn window_end(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet) -> Option<Vec32> {
         let cap = self.states.len();
         let n = self.len - 1;
         let l = d.lag_steps.min(n);
         let k = d.nonlinear_step;
         // Integrated in absolute angles (θ, θ̇), each step the engine's RK4 (integrator.rs).
         let x0 = self.states[(n - l) % cap];
-        let mut x = Vec8::from_fn(|i, _| if i < 4 { d.q_eq[i] + x0[i] } else { x0[i] });
+        let (stretch, bond) = if d.srs_in_model { self.srs_states[(n - l) % cap] } else { (Vec12::zeros(), Vec12::zeros()) };
+        let mut x = Vec32::from_fn(|i, _| match i {
+            0..=3 => d.q_eq[i] + x0[i],
+            4..=7 => x0[i],
+            8..=19 => stretch[i - 8],
+            _ => bond[i - 20],
+        });
         let mut j = n - l;
         while j < n {
             let steps = k.min(n - j);
-            let (act, tau) = (self.acts[j % cap], self.torques[j % cap]);
-            x = window_rk4_step(m, chain, muscles, &act, &tau, &x, steps as f64 * d.dt_s)?;
+            x = self.model_step(d, m, chain, muscles, srs, j, &x, steps as f64 * d.dt_s)?;
             j += steps;
         }
-        Some(Vec8::from_fn(|i, _| if i < 4 { x[i] - d.q_eq[i] } else { x[i] }))
+        Some(x)
+    }
+
+    /// One RK4 step of the internal model over h from x with the copy of step j's command.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn model_step(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet, j: usize, x: &Vec32, h: f64) -> Option<Vec32> {
+        let cap = self.states.len();
+        let (act, tau) = (self.acts[j % cap], self.torques[j % cap]);
+        if d.srs_in_model {
+            return window_rk4_step_srs(m, chain, muscles, srs, &act, &tau, x, h);
+        }
+        let x8 = window_rk4_step(m, chain, muscles, &act, &tau, &x.fixed_rows::<8>(0).into_owned(), h)?;
+        Some(Vec32::from_fn(|i, _| if i < 8 { x8[i] } else { 0.0 }))
     }
 
     /// The stance command with the nonlinear prediction every `nonlinear_every` steps and, in
-    /// between, that prediction advanced one step at a time by the linear model with the copied
-    /// inputs (x̂_{n+1} = Φ x̂_n + Γ w_n).
+    /// between, that prediction advanced one step at a time with the copied inputs: by the
+    /// linear model (x̂_{n+1} = Φ x̂_n + Γ w_n) or, with `nonlinear_advance`, by one RK4 step of
+    /// the nonlinear internal model (the Smith form between corrections: the prediction moves
+    /// as the model does, and the window's measurement corrects it every `nonlinear_every` steps).
     #[inline(always)]
-    pub fn command_with(&mut self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet) -> (Vec4, [bool; 4], Vec12) {
+    pub fn command_with(&mut self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet) -> (Vec4, [bool; 4], Vec12) {
         // Without a delay (L = 0) there is nothing to predict: x̂_n = x_n, as `command` gives (the
         // linear advance below needs Γ from a delay of at least one step).
         if d.nonlinear_every == 0 || !d.predictive || d.lag_steps == 0 {
@@ -513,14 +616,32 @@ impl StanceMemory {
         }
         let n = self.len - 1;
         let cap = self.states.len();
-        let x_hat = match self.last_nonlinear {
+        let advanced = match self.last_nonlinear {
             Some((n0, at, x)) if at + 1 == n && n - n0 < d.nonlinear_every => {
-                let next = d.phi * x + d.input_response[0] * self.inputs[at % cap];
+                if d.nonlinear_advance {
+                    self.model_step(d, m, chain, muscles, srs, at, &self.last_full, d.dt_s).map(|full| {
+                        self.last_full = full;
+                        (n0, relative(d, &full))
+                    })
+                } else {
+                    Some((n0, d.phi * x + d.input_response[0] * self.inputs[at % cap]))
+                }
+            }
+            _ => None,
+        };
+        let x_hat = match advanced {
+            Some((n0, next)) => {
                 self.last_nonlinear = Some((n0, n, next));
                 next
             }
-            _ => {
-                let x = self.predict_nonlinear(d, m, chain, muscles).unwrap_or_else(|| self.predict(d));
+            None => {
+                let x = match self.window_end(d, m, chain, muscles, srs) {
+                    Some(full) => {
+                        self.last_full = full;
+                        relative(d, &full)
+                    }
+                    None => self.predict(d),
+                };
                 self.last_nonlinear = Some((n, n, x));
                 x
             }

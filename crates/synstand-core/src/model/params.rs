@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 16] = [
+pub const SWITCH_PATHS: [&str; 18] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -35,6 +35,8 @@ pub const SWITCH_PATHS: [&str; 16] = [
     "chair.static_friction",
     "foot.cop_limit",
     "stance.foot_in_model",
+    "stance.srs_in_model",
+    "stance.nonlinear_advance",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -222,7 +224,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -240,6 +242,8 @@ impl Model {
             (o, &mut self.chair.static_friction),
             (p, &mut self.foot.cop_limit),
             (r, &mut self.stance.foot_in_model),
+            (u, &mut self.stance.srs_in_model),
+            (v, &mut self.stance.nonlinear_advance),
         ]
     }
 
