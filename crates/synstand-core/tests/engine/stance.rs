@@ -251,3 +251,46 @@ fn feedback_ramp_hands_the_postural_torque_over_without_a_jump() {
     d.feedback_ramp_time_constant_s = 0.0;
     assert_eq!(d.feedback_level(1.0, 1.0), 1.0);
 }
+
+/// Peak-to-peak excursion of each joint (rad) and of the floor's horizontal force (N) over the
+/// recorded samples at t ≥ `from_s`.
+fn excursions(m: &Model, from_s: f64) -> ([f64; 4], f64) {
+    let tr = simulate(&Engine::new(m.clone()), Some(10.0), true).trajectory.expect("recorded");
+    let (mut lo, mut hi) = ([f64::INFINITY; 5], [f64::NEG_INFINITY; 5]);
+    for (i, t) in tr.t.iter().enumerate() {
+        if *t < from_s {
+            continue;
+        }
+        for k in 0..4 {
+            lo[k] = lo[k].min(tr.q[4 * i + k]);
+            hi[k] = hi[k].max(tr.q[4 * i + k]);
+        }
+        lo[4] = lo[4].min(tr.force_floor[2 * i]);
+        hi[4] = hi[4].max(tr.force_floor[2 * i]);
+    }
+    (std::array::from_fn(|k| hi[k] - lo[k]), hi[4] - lo[4])
+}
+
+/// Quiet stance is still (docs/calibration.md H34): with the short-range stiffness in the
+/// internal model and the prediction advanced by that model between windows, the nominal run
+/// holds every joint within 1 mrad and the floor's horizontal force within 5 N from 5 to 10 s.
+/// With the element left out of the internal model (engine ≤ 0.12) the same run settles into a
+/// 4 Hz limit cycle of the knee (> 10 mrad; 21–23 mrad measured, with ±0.27 body weight on the
+/// floor): the body is stiffer than the model, and the element's yield bounds the cycle.
+#[test]
+fn quiet_stance_is_still_with_the_element_in_the_internal_model() {
+    let mut still = Model::default();
+    still.set_param("stance.srs_in_model", 1.0).unwrap();
+    still.set_param("stance.nonlinear_advance", 1.0).unwrap();
+    still.set_param("stance.nonlinear_every_steps", 100.0).unwrap();
+    let (joints, floor_x) = excursions(&still, 5.0);
+    assert!(joints.iter().all(|pp| *pp < 1e-3), "joints peak to peak {joints:?} rad");
+    assert!(floor_x < 5.0, "floor's horizontal force peak to peak {floor_x} N");
+
+    let mut blind = still.clone();
+    blind.set_param("stance.srs_in_model", 0.0).unwrap();
+    blind.set_param("stance.nonlinear_advance", 0.0).unwrap();
+    blind.set_param("stance.nonlinear_every_steps", 50.0).unwrap();
+    let (joints, floor_x) = excursions(&blind, 5.0);
+    assert!(joints[1] > 10e-3 && floor_x > 100.0, "the limit cycle: knee {} rad, floor {floor_x} N", joints[1]);
+}
