@@ -77,6 +77,11 @@ class Settings:
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
     #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
     restarts: int = 3
+    #: With `two_stage`: stage 1 adds searches (seeds `seed` + `restarts`, …) while none of its
+    #: searches has ended inside its constraint (the face's push; a cost below `BOUND_OFFSET`), up
+    #: to this many searches in all (docs/calibration.md H35: a model change that left the rise as
+    #: it was sent all three into the face's basin, H34); 0 = exactly `restarts`.
+    feasible_restarts: int = 0
     sigma0: float = 0.05
     gene_bound: float = 3.0
     seed: int = 0
@@ -336,12 +341,12 @@ def calibrate(
     # Stage 1: the bounds as prices; stage 2: these settings, from stage 1's set.
     total = total_generations(settings)
     first = replace(settings, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False)
-    one = settings.restarts * settings.generations
+    one = max(settings.restarts, settings.feasible_restarts) * settings.generations
     stage = [
         checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None
         for k in (1, 2)
     ]
-    res1 = _restarts(model, first, threads, stage[0], progress, 0, total)
+    res1 = _restarts(model, first, threads, stage[0], progress, 0, total, settings.feasible_restarts)
     start2 = model.replace(written(res1.values))
     return _restarts(start2, replace(settings, two_stage=False), threads, stage[1], progress, one, total)
 
@@ -359,7 +364,9 @@ def written(values: Mapping[str, float]) -> dict[str, float]:
 
 def total_generations(settings: Settings) -> int:
     """The generations `calibrate` counts in its progress: every search's budget, per stage."""
-    return (2 if settings.two_stage else 1) * settings.restarts * settings.generations
+    if not settings.two_stage:
+        return settings.restarts * settings.generations
+    return (max(settings.restarts, settings.feasible_restarts) + settings.restarts) * settings.generations
 
 
 def _restarts(
@@ -370,14 +377,17 @@ def _restarts(
     progress: Callable[[int, int, float], None] | None,
     offset: int,
     total: int,
+    until_feasible: int = 0,
 ) -> Result:
     """`settings.restarts` searches of one stage, the cheapest kept; progress counted from `offset`
-    of `total`."""
+    of `total`. With `until_feasible` > `restarts`, more searches follow while the cheapest is
+    outside the stage's constraints (cost ≥ `BOUND_OFFSET`), up to `until_feasible` in all."""
     best: Result | None = None
-    for k in range(settings.restarts):
+    k = 0
+    while k < settings.restarts or (k < until_feasible and best is not None and best.cost >= BOUND_OFFSET):
         one = replace(settings, seed=settings.seed + k, restarts=1)
         path = checkpoint
-        if checkpoint is not None and settings.restarts > 1:
+        if checkpoint is not None and (settings.restarts > 1 or until_feasible > 1):
             path = checkpoint.with_name(f"{checkpoint.stem}.seed{one.seed}{checkpoint.suffix}")
         done = offset + k * settings.generations
         found = best.cost if best is not None else math.inf
@@ -391,6 +401,7 @@ def _restarts(
             step(settings.generations, settings.generations, res.cost)
         if best is None or res.cost < best.cost:
             best = res
+        k += 1
     assert best is not None
     return best
 
@@ -410,7 +421,7 @@ def _search(
     paths = list(genome.values(np.zeros(genome.dim)).keys())
     # The checkpoint belongs to this search: these settings, this start set and this body.
     # (`restarts` is not part of one search: a search's checkpoint is valid whatever their number.)
-    search_settings = {k: v for k, v in asdict(s).items() if k != "restarts"}
+    search_settings = {k: v for k, v in asdict(s).items() if k not in ("restarts", "feasible_restarts")}
     key = (search_settings, genome.start, [(path, value) for path, value, *_ in base.params()])
     horizon = base.get("simulation.duration_s")
     # Every scenario is a set of parameter changes: one sweep of candidates × scenarios, with the
