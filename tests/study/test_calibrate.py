@@ -293,3 +293,39 @@ def test_a_stalled_search_stops_and_resumes_stopped(model: synstand.Model, tmp_p
     # The first two generations are those of a search without the test (the stop reads only).
     two = rule.calibrate(model, replace(TINY, generations=2))
     assert (two.values, two.cost, two.history) == (res.values, res.cost, res.history)
+
+
+def test_feasible_restarts_add_searches_while_none_is_inside_the_constraint(
+    model: synstand.Model, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """H35: with `feasible_restarts`, a stage's searches go on past `restarts` (seeds S + 3, …)
+    while the cheapest costs the constraint's offset or more, and stop at the first one inside
+    it or at `feasible_restarts` searches; without, exactly `restarts` run."""
+    costs = {0: 5000.0, 1: 4000.0, 2: 3000.0, 3: 2500.0, 4: 80.0, 5: 70.0}
+    ran: list[int] = []
+
+    def fake_search(_model, s, _threads, _path, _progress):  # type: ignore[no-untyped-def]
+        ran.append(s.seed)
+        return rule.Result(
+            values={},
+            cost=costs.get(s.seed, 9000.0),
+            generation=0,
+            genes=[],
+            history=[(0, 0.0, 0.0)] * s.generations,
+            seed=s.seed,
+        )
+
+    monkeypatch.setattr(rule, "_search", fake_search)
+    s = replace(TINY, restarts=3)
+    assert rule._restarts(model, s, 1, None, None, 0, 1).seed == 2 and ran == [0, 1, 2]
+    ran.clear()
+    best = rule._restarts(model, s, 1, None, None, 0, 1, until_feasible=9)
+    assert (best.seed, best.cost) == (4, 80.0) and ran == [0, 1, 2, 3, 4]
+    ran.clear()
+    costs.update({4: 2000.0, 5: 1500.0})
+    best = rule._restarts(model, s, 1, None, None, 0, 1, until_feasible=9)
+    assert ran == list(range(9)) and best.seed == 5
+    # Feasible among the first three: no search is added.
+    ran.clear()
+    costs[1] = 60.0
+    assert rule._restarts(model, s, 1, None, None, 0, 1, until_feasible=9).seed == 1 and ran == [0, 1, 2]
