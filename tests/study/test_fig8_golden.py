@@ -59,6 +59,17 @@ def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, r
 #: sections): variant → (a parameter that tells it from the default and its value, δ3 (s) → (label,
 #: strategy, stays_up)).
 GOLDEN_VARIANTS = {
+    # engine 0.12: the stance stage's internal model without the short-range stiffness (H32's set)
+    "srs_blind": (
+        ("stance.srs_in_model", 0.0),
+        {
+            -0.10: ("unable_to_lift", "none", False),
+            -0.05: ("fell_backward", "none", False),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("stood_up", "stabilisation", True),
+            0.10: ("stood_up", "stabilisation", False),
+        },
+    ),
     # engine 0.11: the chair's soft front face, the two-stage rule's set with the face priced in stage 1
     "soft_face": (
         ("chair.face_stiffness_npm", 10000.0),

@@ -30,6 +30,8 @@ const EMBEDDED_FILES: [(&str, &str); 23] = [
     ("hard_switch_synergies.toml", include_str!("../../assets/hard_switch_synergies.toml")),
     ("soft_face.toml", include_str!("../../assets/soft_face.toml")),
     ("soft_face_synergies.toml", include_str!("../../assets/soft_face_synergies.toml")),
+    ("srs_blind.toml", include_str!("../../assets/srs_blind.toml")),
+    ("srs_blind_synergies.toml", include_str!("../../assets/srs_blind_synergies.toml")),
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
     // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
     // reference subject's ground truth.
@@ -45,7 +47,7 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 }
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 10] = [
+pub const VARIANTS: [&str; 11] = [
     "reference_impedance",
     "paper_literal",
     "own_posture",
@@ -56,6 +58,7 @@ pub const VARIANTS: [&str; 10] = [
     "pinned_feet",
     "hard_switch",
     "soft_face",
+    "srs_blind",
 ];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {
