@@ -295,37 +295,45 @@ def test_a_stalled_search_stops_and_resumes_stopped(model: synstand.Model, tmp_p
     assert (two.values, two.cost, two.history) == (res.values, res.cost, res.history)
 
 
-def test_feasible_restarts_add_searches_while_none_is_inside_the_constraint(
+def test_feasible_restarts_add_searches_while_none_rises_on_its_feet(
     model: synstand.Model, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """H35: with `feasible_restarts`, a stage's searches go on past `restarts` (seeds S + 3, …)
-    while the cheapest costs the constraint's offset or more, and stop at the first one inside
-    it or at `feasible_restarts` searches; without, exactly `restarts` run."""
-    costs = {0: 5000.0, 1: 4000.0, 2: 3000.0, 3: 2500.0, 4: 80.0, 5: 70.0}
+    """H35, H36: with `feasible_restarts`, a stage's searches go on past `restarts` (seeds S + 3,
+    …) while none has ended `inside` (in the rule: `rises_on_its_feet`), and stop at the first
+    one that has or at `feasible_restarts` searches; the cheapest is kept, inside or not; without,
+    exactly `restarts` run."""
+    costs = {0: 5000.0, 1: 4000.0, 2: 3000.0, 3: 360.0, 4: 80.0, 5: 70.0}
+    rises = {4, 5}
     ran: list[int] = []
 
     def fake_search(_model, s, _threads, _path, _progress):  # type: ignore[no-untyped-def]
         ran.append(s.seed)
+        history = [(0, 0.0, 0.0)] * s.generations
         return rule.Result(
-            values={},
-            cost=costs.get(s.seed, 9000.0),
-            generation=0,
-            genes=[],
-            history=[(0, 0.0, 0.0)] * s.generations,
-            seed=s.seed,
+            values={}, cost=costs.get(s.seed, 9000.0), generation=0, genes=[], history=history, seed=s.seed
         )
 
     monkeypatch.setattr(rule, "_search", fake_search)
+    inside = lambda r: r.seed in rises  # noqa: E731
     s = replace(TINY, restarts=3)
     assert rule._restarts(model, s, 1, None, None, 0, 1).seed == 2 and ran == [0, 1, 2]
     ran.clear()
-    best = rule._restarts(model, s, 1, None, None, 0, 1, until_feasible=9)
+    # Seed 3 is cheaper than the first three but does not rise (H35's): the search goes on to seed 4.
+    best = rule._restarts(model, s, 1, None, None, 0, 1, 9, inside)
     assert (best.seed, best.cost) == (4, 80.0) and ran == [0, 1, 2, 3, 4]
     ran.clear()
-    costs.update({4: 2000.0, 5: 1500.0})
-    best = rule._restarts(model, s, 1, None, None, 0, 1, until_feasible=9)
+    rises.clear()
+    best = rule._restarts(model, s, 1, None, None, 0, 1, 9, inside)
     assert ran == list(range(9)) and best.seed == 5
-    # Feasible among the first three: no search is added.
+    # One of the first three rises: no search is added.
     ran.clear()
-    costs[1] = 60.0
-    assert rule._restarts(model, s, 1, None, None, 0, 1, until_feasible=9).seed == 1 and ran == [0, 1, 2]
+    rises.add(1)
+    assert rule._restarts(model, s, 1, None, None, 0, 1, 9, inside).seed == 2 and ran == [0, 1, 2]
+
+
+def test_rises_on_its_feet_is_the_nominal_stand_with_the_face_within_its_limit(model: synstand.Model) -> None:
+    """H36: the default's set rises (stands, stays up, no face push); with S3 gone it does not."""
+    s = rule.Settings()
+    assert rule.rises_on_its_feet(model, {}, s)
+    assert not rule.rises_on_its_feet(model, {"synergy.3.amplitude": 0.0}, s)
+    assert not rule.rises_on_its_feet(model, {}, replace(s, face_push_limit_n=-1.0))

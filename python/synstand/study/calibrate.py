@@ -52,6 +52,7 @@ import numpy as np
 from synstand import _core
 from synstand.data.synergy_file import write_synergy_toml
 from synstand.model import Model
+from synstand.simulate import simulate
 
 JOINTS = tuple(_core.JOINT_NAMES)
 MUSCLES = tuple(_core.MUSCLE_NAMES)
@@ -78,9 +79,10 @@ class Settings:
     #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
     restarts: int = 3
     #: With `two_stage`: stage 1 adds searches (seeds `seed` + `restarts`, …) while none of its
-    #: searches has ended inside its constraint (the face's push; a cost below `BOUND_OFFSET`), up
-    #: to this many searches in all (docs/calibration.md H35: a model change that left the rise as
-    #: it was sent all three into the face's basin, H34); 0 = exactly `restarts`.
+    #: searches has ended at a set that rises on its feet (`rises_on_its_feet`: it stands up and
+    #: stays up to the horizon with the face's push within its limit), up to this many searches in
+    #: all (docs/calibration.md H35, H36: a model change that left the rise as it was sent all
+    #: three into the face's basin, H34); 0 = exactly `restarts`.
     feasible_restarts: int = 0
     sigma0: float = 0.05
     gene_bound: float = 3.0
@@ -346,7 +348,17 @@ def calibrate(
         checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None
         for k in (1, 2)
     ]
-    res1 = _restarts(model, first, threads, stage[0], progress, 0, total, settings.feasible_restarts)
+    res1 = _restarts(
+        model,
+        first,
+        threads,
+        stage[0],
+        progress,
+        0,
+        total,
+        settings.feasible_restarts,
+        lambda res: rises_on_its_feet(model, res.values, settings),
+    )
     start2 = model.replace(written(res1.values))
     return _restarts(start2, replace(settings, two_stage=False), threads, stage[1], progress, one, total)
 
@@ -360,6 +372,18 @@ def written(values: Mapping[str, float]) -> dict[str, float]:
     """A set's parameter values as `write` stores them (weights ≤ WRITTEN_MIN_WEIGHT are 0): stage
     2 starts from stage 1's set as its file would give it."""
     return {p: 0.0 if ".weight." in p and v <= WRITTEN_MIN_WEIGHT else v for p, v in values.items()}
+
+
+def rises_on_its_feet(model: Model, values: Mapping[str, float], s: Settings) -> bool:
+    """The set's nominal run, to the model's horizon, stands up and stays up with the chair face's
+    push within `face_push_limit_n`: a first stage that ends here hands the second a rise it can
+    refine (`feasible_restarts`; H36: a set that never rises keeps the face's limit too, H35)."""
+    o = simulate(model.replace(written(values)), record=False).outcome
+    return (
+        o.label == "stood_up"
+        and o.stays_up
+        and o.metrics["rise_peak_chair_face_force_n"] <= s.face_push_limit_n
+    )
 
 
 def total_generations(settings: Settings) -> int:
@@ -378,13 +402,15 @@ def _restarts(
     offset: int,
     total: int,
     until_feasible: int = 0,
+    inside: Callable[[Result], bool] | None = None,
 ) -> Result:
     """`settings.restarts` searches of one stage, the cheapest kept; progress counted from `offset`
-    of `total`. With `until_feasible` > `restarts`, more searches follow while the cheapest is
-    outside the stage's constraints (cost ≥ `BOUND_OFFSET`), up to `until_feasible` in all."""
+    of `total`. With `until_feasible` > `restarts` and `inside`, more searches follow while none
+    of them has ended `inside`, up to `until_feasible` in all."""
     best: Result | None = None
+    found_inside = False
     k = 0
-    while k < settings.restarts or (k < until_feasible and best is not None and best.cost >= BOUND_OFFSET):
+    while k < settings.restarts or (k < until_feasible and inside is not None and not found_inside):
         one = replace(settings, seed=settings.seed + k, restarts=1)
         path = checkpoint
         if checkpoint is not None and (settings.restarts > 1 or until_feasible > 1):
@@ -401,6 +427,8 @@ def _restarts(
             step(settings.generations, settings.generations, res.cost)
         if best is None or res.cost < best.cost:
             best = res
+        if inside is not None and until_feasible > settings.restarts and not found_inside:
+            found_inside = inside(res)
         k += 1
     assert best is not None
     return best
