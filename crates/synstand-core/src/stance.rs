@@ -236,8 +236,18 @@ fn plant_xdot_srs(m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet, a
 }
 
 /// `window_rk4_step` for the internal model with the short-range stiffness.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn window_rk4_step_srs(m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet, act: &Vec12, tau: &Vec4, x: &Vec32, h: f64) -> Option<Vec32> {
+fn window_rk4_step_srs(
+    m: &Model,
+    chain: &Chain,
+    muscles: &MuscleSet,
+    srs: &SrsSet,
+    act: &Vec12,
+    tau: &Vec4,
+    x: &Vec32,
+    h: f64,
+) -> Option<Vec32> {
     let k1 = plant_xdot_srs(m, chain, muscles, srs, act, tau, x)?;
     let k2 = plant_xdot_srs(m, chain, muscles, srs, act, tau, &(*x + k1 * (0.5 * h)))?;
     let k3 = plant_xdot_srs(m, chain, muscles, srs, act, tau, &(*x + k2 * (0.5 * h)))?;
@@ -592,7 +602,17 @@ impl StanceMemory {
     /// One RK4 step of the internal model over h from x with the copy of step j's command.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn model_step(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet, j: usize, x: &Vec32, h: f64) -> Option<Vec32> {
+    fn model_step(
+        &self,
+        d: &StanceDesign,
+        m: &Model,
+        chain: &Chain,
+        muscles: &MuscleSet,
+        srs: &SrsSet,
+        j: usize,
+        x: &Vec32,
+        h: f64,
+    ) -> Option<Vec32> {
         let cap = self.states.len();
         let (act, tau) = (self.acts[j % cap], self.torques[j % cap]);
         if d.srs_in_model {
@@ -608,7 +628,14 @@ impl StanceMemory {
     /// the nonlinear internal model (the Smith form between corrections: the prediction moves
     /// as the model does, and the window's measurement corrects it every `nonlinear_every` steps).
     #[inline(always)]
-    pub fn command_with(&mut self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet) -> (Vec4, [bool; 4], Vec12) {
+    pub fn command_with(
+        &mut self,
+        d: &StanceDesign,
+        m: &Model,
+        chain: &Chain,
+        muscles: &MuscleSet,
+        srs: &SrsSet,
+    ) -> (Vec4, [bool; 4], Vec12) {
         // Without a delay (L = 0) there is nothing to predict: x̂_n = x_n, as `command` gives (the
         // linear advance below needs Γ from a delay of at least one step).
         if d.nonlinear_every == 0 || !d.predictive || d.lag_steps == 0 {
