@@ -130,3 +130,29 @@ def test_a_labs_own_labels_go_through_the_same_command(trials, tmp_path):
     a, b = read_synergy_toml(out_a), read_synergy_toml(out_b)
     assert a["W"].shape == b["W"].shape
     assert abs(a["W"] - b["W"]).max() < 1e-6
+
+
+def test_calibrate_passes_feasible_restarts_to_the_rule(tmp_path, monkeypatch) -> None:
+    """`--feasible-restarts N` reaches the rule's settings (H36), and the bar's total becomes what
+    the searches took; out of its range it is a usage error (exit 2)."""
+    from synstand.study import calibrate as rule
+
+    seen = {}
+
+    def fake(model, settings, threads, checkpoint, progress):  # type: ignore[no-untyped-def]
+        seen["settings"] = settings
+        progress(5, rule.total_generations(settings), 1.0)
+        return rule.Result(values=model_values(model), cost=1.0, generation=0, genes=[], seed=0)
+
+    def model_values(model):  # type: ignore[no-untyped-def]
+        return rule.Genome(model).values(rule.np.zeros(rule.Genome(model).dim))
+
+    monkeypatch.setattr(rule, "calibrate", fake)
+    out = tmp_path / "cal.toml"
+    r = CliRunner().invoke(
+        main, ["calibrate", "--feasible-restarts", "9", "--generations", "2", "--out", str(out)]
+    )
+    assert r.exit_code == 0, r.output
+    assert seen["settings"].feasible_restarts == 9 and out.exists()
+    r = CliRunner().invoke(main, ["calibrate", "--feasible-restarts", "101", "--out", str(out)])
+    assert r.exit_code == 2 and "--feasible-restarts" in r.output

@@ -56,6 +56,14 @@ def register(group: click.Group) -> None:
         show_default=True,
         help="independent CMA-ES searches (seeds SEED, SEED+1, …); the lowest cost is kept",
     )
+    @click.option(
+        "--feasible-restarts",
+        type=click.IntRange(0, 100),
+        default=rule.Settings.feasible_restarts,
+        show_default=True,
+        help="first stage: add searches while none has risen on its feet (stood, stayed up, the "
+        "chair face within its limit), up to this many in all; 0 = exactly --restarts",
+    )
     @THREADS_OPTION
     @click.option(
         "--checkpoint",
@@ -73,6 +81,7 @@ def register(group: click.Group) -> None:
         generations: int,
         stall_generations: int,
         restarts: int,
+        feasible_restarts: int,
         threads: int,
         checkpoint: Path | None,
         force: bool,
@@ -85,17 +94,24 @@ def register(group: click.Group) -> None:
         if synergies_path:
             model = model.with_synergies(synergies_path)
         settings = rule.Settings(
-            generations=generations, stall_generations=stall_generations, seed=seed, restarts=restarts
+            generations=generations,
+            stall_generations=stall_generations,
+            seed=seed,
+            restarts=restarts,
+            feasible_restarts=feasible_restarts,
         )
+        done = [0]
+
+        def advance(gen: int, _total: int, _best: float) -> None:
+            done[0] = gen
+            prog.update(task, completed=gen)
+
         with progress_bar() as prog:
+            # With --feasible-restarts the total is the most the searches can take; the bar's
+            # total becomes what they took once they end.
             task = prog.add_task("calibrate (CMA-ES generations)", total=rule.total_generations(settings))
-            res = rule.calibrate(
-                model,
-                settings,
-                threads=threads,
-                checkpoint=checkpoint,
-                progress=lambda g, _n, _b: prog.update(task, completed=g),
-            )
+            res = rule.calibrate(model, settings, threads=threads, checkpoint=checkpoint, progress=advance)
+            prog.update(task, total=done[0])
         start = synergies_path or "the model's own synergies"
         rule.write(out, model, res, settings, start)
         Console().print(
