@@ -22,6 +22,10 @@
 //!   x̂_n = Φ^L x_{n−L} + Σ_{j=1..L} Φ^{j−1} Γ w_{n−j},
 //!   from the delayed measured state x_{n−L} and the efference copy w (the postural torque
 //!   applied plus the joint torques of every activation's deviation from the tone, R·diag(a_F)).
+//! * **Nonlinear prediction** (`nonlinear_every_steps`): every that many steps x̂_n is recomputed
+//!   by the body's own equations over the window from the measured x_{n−L}, with the short-range
+//!   stiffness and its state of step n − L (`srs_in_model`), and advanced in between by the
+//!   linear model or by one RK4 step of the nonlinear one per step (`nonlinear_advance`).
 //! * **Feedback on the prediction.** u_n = clip(u_eq − K x̂_n, τ_min, τ_max) with K the
 //!   discrete LQR gain (Bryson's rule: angle, velocity and torque scales), the paper's clip.
 //!
@@ -184,10 +188,12 @@ pub struct StanceDesign {
 }
 
 /// θ̈ of the linearisation's plant: muscles at `act`, joint resistance, chair, plus the torque
-/// `w`. The short-range stiffness is left out on purpose: it yields beyond ≈ 1 % of l_opt
-/// (≈ 0.01 rad at the ankle), far inside a sway, so an internal model that counted on it
-/// mispredicts as soon as it yields (measured: stance alone then falls at 0.7 s; without it in
-/// the model, stays up 10 s). What it adds reaches the controller through the measurement.
+/// `w`. The short-range stiffness is not in it: it yields beyond ≈ 1 % of l_opt (≈ 0.01 rad at
+/// the ankle), far inside a sway, so a model that counted on its stiffness alone mispredicts as
+/// soon as it yields (measured, engine 0.4: stance alone then fell at 0.7 s). Left to the
+/// measurement, though, it makes the body stiffer than the model in small sway, and quiet stance
+/// a 4 Hz limit cycle bounded by the yield (docs/calibration.md H34); so the nonlinear model can
+/// carry the element with its own state, yield included (`plant_xdot_srs`, `stance.srs_in_model`).
 /// With `stance.foot_in_model` (and `foot.cop_limit`) the feet are the body's (foot.rs).
 #[inline(always)]
 pub fn plant_qdd(m: &Model, chain: &Chain, muscles: &MuscleSet, act: &Vec12, q: &Vec4, qd: &Vec4, w: &Vec4) -> Option<Vec4> {
