@@ -74,6 +74,10 @@ class Settings:
     #: left searches far from converged); 0 = always run `generations` (the rule before H25: 200).
     stall_generations: int = 50
     stall_tolerance: float = 0.5
+    #: With `two_stage`: in stage 2 the stall test stops a search only once its best is inside the
+    #: constraints (a cost below `BOUND_OFFSET`); one still outside runs its `generations`
+    #: (docs/calibration.md H37: H32's feasible set came at generation ≈ 450, after a plateau).
+    stall_only_inside: bool = False
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
     #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
@@ -342,7 +346,13 @@ def calibrate(
         return _restarts(model, settings, threads, checkpoint, progress, 0, total_generations(settings))
     # Stage 1: the bounds as prices; stage 2: these settings, from stage 1's set.
     total = total_generations(settings)
-    first = replace(settings, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False)
+    first = replace(
+        settings,
+        two_stage=False,
+        bounds_as_constraints=False,
+        standing_as_constraint=False,
+        stall_only_inside=False,
+    )
     one = max(settings.restarts, settings.feasible_restarts) * settings.generations
     stage = [
         checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None
@@ -449,7 +459,10 @@ def _search(
     paths = list(genome.values(np.zeros(genome.dim)).keys())
     # The checkpoint belongs to this search: these settings, this start set and this body.
     # (`restarts` is not part of one search: a search's checkpoint is valid whatever their number.)
-    search_settings = {k: v for k, v in asdict(s).items() if k not in ("restarts", "feasible_restarts")}
+    # (Nor is `stall_only_inside`: it decides only where a search stops, not its generations.)
+    search_settings = {
+        k: v for k, v in asdict(s).items() if k not in ("restarts", "feasible_restarts", "stall_only_inside")
+    }
     key = (search_settings, genome.start, [(path, value) for path, value, *_ in base.params()])
     horizon = base.get("simulation.duration_s")
     # Every scenario is a set of parameter changes: one sweep of candidates × scenarios, with the
@@ -503,7 +516,9 @@ def _search(
         best.seed = s.seed  # (the key holds the seed; files before H22 have no field for it)
         progress(gen0, s.generations, best.cost)  # where the resumed search stands
     for gen in range(gen0, s.generations):
-        if stalled(best.history, s.stall_generations, s.stall_tolerance):
+        if stalled(best.history, s.stall_generations, s.stall_tolerance) and (
+            not s.stall_only_inside or best.cost < BOUND_OFFSET
+        ):
             break  # (tested before each generation, so a resumed converged search ends at once)
         xs = es.ask()
         costs = evaluate(xs)
