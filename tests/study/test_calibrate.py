@@ -337,3 +337,16 @@ def test_rises_on_its_feet_is_the_nominal_stand_with_the_face_within_its_limit(m
     assert rule.rises_on_its_feet(model, {}, s)
     assert not rule.rises_on_its_feet(model, {"synergy.3.amplitude": 0.0}, s)
     assert not rule.rises_on_its_feet(model, {}, replace(s, face_push_limit_n=-1.0))
+
+
+def test_stall_only_inside_lets_a_search_outside_the_constraints_run_on(
+    model: synstand.Model, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """H37: with `stall_only_inside` a stalled search stops only once its best is inside the
+    constraints (a cost below `BOUND_OFFSET`); without, the stall test alone decides."""
+    monkeypatch.setattr(rule, "stalled", lambda *_a: True)  # every search has stalled at once
+    assert rule.calibrate(model, TINY).history == []
+    assert rule.calibrate(model, replace(TINY, stall_only_inside=True)).history == []  # inside: stops
+    monkeypatch.setattr(rule, "BOUND_OFFSET", -1.0)  # every best is outside
+    ran = rule.calibrate(model, replace(TINY, stall_only_inside=True))
+    assert len(ran.history) == TINY.generations
