@@ -350,3 +350,18 @@ def test_stall_only_inside_lets_a_search_outside_the_constraints_run_on(
     monkeypatch.setattr(rule, "BOUND_OFFSET", -1.0)  # every best is outside
     ran = rule.calibrate(model, replace(TINY, stall_only_inside=True))
     assert len(ran.history) == TINY.generations
+
+
+def test_first_stage_changes_move_only_the_first_search_to_the_changed_body(model: synstand.Model) -> None:
+    """H38: with `first_stage_changes` stage 1 searches on the changed body, stage 2 on the model
+    as given from stage 1's set (here a weaker body, which changes the costs for sure; H38 uses
+    the chair's soft face)."""
+    weaker = (("muscle_law.strength_scale", 0.9),)
+    two = replace(TINY, two_stage=True, bounds_as_constraints=True, standing_as_constraint=True)
+    first_settings = replace(two, two_stage=False, bounds_as_constraints=False, standing_as_constraint=False)
+    first = rule.calibrate(model.replace(dict(weaker)), first_settings)
+    second = rule.calibrate(model.replace(rule.written(first.values)), replace(two, two_stage=False))
+    both = rule.calibrate(model, replace(two, first_stage_changes=weaker))
+    assert (both.values, both.cost) == (second.values, second.cost)
+    plain = rule.calibrate(model, two)
+    assert plain.values != both.values or plain.cost != both.cost

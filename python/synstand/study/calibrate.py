@@ -88,6 +88,11 @@ class Settings:
     #: all (docs/calibration.md H35, H36: a model change that left the rise as it was sent all
     #: three into the face's basin, H34); 0 = exactly `restarts`.
     feasible_restarts: int = 0
+    #: With `two_stage`: parameter values of the body stage 1 searches on (stage 2 and every check
+    #: run on the model as given), e.g. the chair face at the seat's stiffness, so that the first
+    #: stage finds a rise on the feet before the face is hard (a continuation; docs/calibration.md
+    #: H38); empty = stage 1 on the model as given.
+    first_stage_changes: tuple[tuple[str, float], ...] = ()
     sigma0: float = 0.05
     gene_bound: float = 3.0
     seed: int = 0
@@ -358,8 +363,9 @@ def calibrate(
         checkpoint.with_name(f"{checkpoint.stem}.stage{k}{checkpoint.suffix}") if checkpoint else None
         for k in (1, 2)
     ]
+    body1 = model.replace(dict(settings.first_stage_changes)) if settings.first_stage_changes else model
     res1 = _restarts(
-        model,
+        body1,
         first,
         threads,
         stage[0],
@@ -367,7 +373,7 @@ def calibrate(
         0,
         total,
         settings.feasible_restarts,
-        lambda res: rises_on_its_feet(model, res.values, settings),
+        lambda res: rises_on_its_feet(body1, res.values, settings),
     )
     start2 = model.replace(written(res1.values))
     return _restarts(start2, replace(settings, two_stage=False), threads, stage[1], progress, one, total)
@@ -567,7 +573,10 @@ def write(path: Path, model: Model, result: Result, settings: Settings, start_fi
     v = result.values
     w = np.array([[v[f"synergy.{k}.weight.{m}"] for k in range(1, n + 1)] for m in MUSCLES])
     patterns = [{f: v[f"synergy.{k}.{f}"] for f in _TRAPEZOID} for k in range(1, n + 1)]
-    settings_table: dict[str, Any] = {k: val for k, val in asdict(settings).items() if k != "ensemble"}
+    settings_table: dict[str, Any] = {
+        k: val for k, val in asdict(settings).items() if k not in ("ensemble", "first_stage_changes")
+    }
+    settings_table["first_stage_changes"] = [f"{p} = {v:g}" for p, v in settings.first_stage_changes]
     bodies = [" ".join(f"{p}×{f:g}" for p, f in body) or "nominal" for body in settings.ensemble]
     settings_table["ensemble"] = bodies
     prov: dict[str, Any] = {
