@@ -573,14 +573,9 @@ impl StanceMemory {
 
     /// x̂_n by the nonlinear internal model: from the measured x_{n−L}, RK4 steps of k·h with the
     /// copied postural torques and activations held over each (a push is not in the model; the
-    /// short-range stiffness is, with `srs_in_model`, from its state of step n − L).
-    #[inline(always)]
-    pub fn predict_nonlinear(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet) -> Option<Vec8> {
-        self.window_end(d, m, chain, muscles, srs).map(|x| relative(d, &x))
-    }
-
-    /// The window's end state x̂_n in absolute angles, with the element's stretches and bond
-    /// fractions (zero when the model has no element).
+    /// short-range stiffness is, with `srs_in_model`, from its state of step n − L). The state
+    /// is in absolute angles, with the element's stretches and bond fractions (zero when the
+    /// model has no element).
     #[inline(always)]
     fn window_end(&self, d: &StanceDesign, m: &Model, chain: &Chain, muscles: &MuscleSet, srs: &SrsSet) -> Option<Vec32> {
         let cap = self.states.len();

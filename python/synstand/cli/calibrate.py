@@ -100,18 +100,18 @@ def register(group: click.Group) -> None:
             restarts=restarts,
             feasible_restarts=feasible_restarts,
         )
-        done = [0]
-
-        def advance(gen: int, _total: int, _best: float) -> None:
-            done[0] = gen
-            prog.update(task, completed=gen)
-
         with progress_bar() as prog:
             # With --feasible-restarts the total is the most the searches can take; the bar's
             # total becomes what they took once they end.
             task = prog.add_task("calibrate (CMA-ES generations)", total=rule.total_generations(settings))
-            res = rule.calibrate(model, settings, threads=threads, checkpoint=checkpoint, progress=advance)
-            prog.update(task, total=done[0])
+            res = rule.calibrate(
+                model,
+                settings,
+                threads=threads,
+                checkpoint=checkpoint,
+                progress=lambda g, _n, _b: prog.update(task, completed=g),
+            )
+            prog.update(task, total=prog.tasks[0].completed)
         start = synergies_path or "the model's own synergies"
         rule.write(out, model, res, settings, start)
         Console().print(

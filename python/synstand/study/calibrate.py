@@ -364,17 +364,13 @@ def calibrate(
         for k in (1, 2)
     ]
     body1 = model.replace(dict(settings.first_stage_changes)) if settings.first_stage_changes else model
-    res1 = _restarts(
-        body1,
-        first,
-        threads,
-        stage[0],
-        progress,
-        0,
-        total,
-        settings.feasible_restarts,
-        lambda res: rises_on_its_feet(body1, res.values, settings),
+    # Each search's set is judged (a 10 s run) only where more searches could follow.
+    inside = (
+        (lambda res: rises_on_its_feet(body1, res.values, settings))
+        if settings.feasible_restarts > settings.restarts
+        else None
     )
+    res1 = _restarts(body1, first, threads, stage[0], progress, 0, total, settings.feasible_restarts, inside)
     start2 = model.replace(written(res1.values))
     return _restarts(start2, replace(settings, two_stage=False), threads, stage[1], progress, one, total)
 
@@ -426,7 +422,7 @@ def _restarts(
     best: Result | None = None
     found_inside = False
     k = 0
-    while k < settings.restarts or (k < until_feasible and inside is not None and not found_inside):
+    while k < settings.restarts or (inside is not None and k < until_feasible and not found_inside):
         one = replace(settings, seed=settings.seed + k, restarts=1)
         path = checkpoint
         if checkpoint is not None and (settings.restarts > 1 or until_feasible > 1):
@@ -443,7 +439,7 @@ def _restarts(
             step(settings.generations, settings.generations, res.cost)
         if best is None or res.cost < best.cost:
             best = res
-        if inside is not None and until_feasible > settings.restarts and not found_inside:
+        if inside is not None and not found_inside:
             found_inside = inside(res)
         k += 1
     assert best is not None
