@@ -24,6 +24,10 @@ TINY = rule.Settings(
     restarts=1,
     ensemble=((), (("muscle_law.strength_scale", 0.95),)),
     two_stage=False,
+    # The pieces H35-H38 added, off: each test below turns on the one it is about.
+    feasible_restarts=0,
+    stall_only_inside=False,
+    first_stage_changes=(),
 )
 #: The rule with its bounds as prices alone (its first stage before H32): the weights show in the cost.
 PRICES = rule.Settings(bounds_as_constraints=False, standing_as_constraint=False, face_as_constraint=False)

@@ -126,7 +126,7 @@ def test_ensemble_figure_has_a_row_per_member(tmp_path: Path, model: synstand.Mo
 @pytest.mark.slow
 def test_rederived_member_resumes_from_its_checkpoint(tmp_path: Path, model: synstand.Model) -> None:
     start = Path(__file__).resolve().parents[2] / "models" / "extracted_synergies.toml"
-    settings = rule.Settings(generations=1, population=4, restarts=1)
+    settings = rule.Settings(generations=1, population=4, restarts=1, feasible_restarts=0)
     redo = E.rule_rederiver(start, settings, 2, tmp_path)
     member = E.members(model)[1]
     m1 = redo(model.replace(member.changes), member)

@@ -77,7 +77,7 @@ class Settings:
     #: With `two_stage`: in stage 2 the stall test stops a search only once its best is inside the
     #: constraints (a cost below `BOUND_OFFSET`); one still outside runs its `generations`
     #: (docs/calibration.md H37: H32's feasible set came at generation ≈ 450, after a plateau).
-    stall_only_inside: bool = False
+    stall_only_inside: bool = True
     population: int = 16
     #: Independent searches from the same start (seeds `seed`, `seed` + 1, …); the one of lowest
     #: cost is the rule's result, ties to the lowest seed (docs/calibration.md H22).
@@ -87,12 +87,15 @@ class Settings:
     #: stays up to the horizon with the face's push within its limit), up to this many searches in
     #: all (docs/calibration.md H35, H36: a model change that left the rise as it was sent all
     #: three into the face's basin, H34); 0 = exactly `restarts`.
-    feasible_restarts: int = 0
+    feasible_restarts: int = 9
     #: With `two_stage`: parameter values of the body stage 1 searches on (stage 2 and every check
     #: run on the model as given), e.g. the chair face at the seat's stiffness, so that the first
     #: stage finds a rise on the feet before the face is hard (a continuation; docs/calibration.md
-    #: H38); empty = stage 1 on the model as given.
-    first_stage_changes: tuple[tuple[str, float], ...] = ()
+    #: H38: engine 0.11's face, 10 kN/m and 300 N·s/m); empty = stage 1 on the model as given.
+    first_stage_changes: tuple[tuple[str, float], ...] = (
+        ("chair.face_stiffness_npm", 10000.0),
+        ("chair.face_damping_nspm", 300.0),
+    )
     sigma0: float = 0.05
     gene_bound: float = 3.0
     seed: int = 0
