@@ -11,18 +11,19 @@ import pytest
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.12 (the chair's front face at 300 kN/m; the
-#: two-stage calibration rule with the face's push a constraint in both stages, docs/calibration.md
-#: H31, H32: a prediction, measured after its set was found; three of the paper's five labels).
-#: Engine 0.11's is the soft_face variant's, engine 0.10's the hard_switch variant's, engine 0.6's
+#: δ3 (s) → (label, strategy, stays_up): engine 0.13 (the short-range stiffness in the stance
+#: stage's internal model, its nonlinear advance; the rule's stage 1 on the chair's soft face,
+#: docs/calibration.md H34, H38: a prediction, measured after its set was found and adopted; four
+#: of the paper's five labels, −50 ms falls forward). Engine 0.12's is the srs_blind variant's,
+#: engine 0.11's the soft_face variant's, engine 0.10's the hard_switch variant's, engine 0.6's
 #: the pinned_feet variant's, engine 0.5's the per_joint_pd variant's, engine 0.4's the
 #: linear_stance variant's, engine 0.3's the yield_brake variant's.
 GOLDEN = {
-    -0.10: ("unable_to_lift", "none", False),
-    -0.05: ("fell_backward", "none", False),
+    -0.10: ("fell_forward", "none", False),
+    -0.05: ("fell_forward", "none", False),
     0.0: ("stood_up", "stabilisation", True),
     0.05: ("stood_up", "stabilisation", True),
-    0.10: ("stood_up", "stabilisation", False),
+    0.10: ("stood_up", "stabilisation", True),
 }
 
 
@@ -34,9 +35,9 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
 
 
 def test_minus_100_ms_never_reaches_eta_and_pinned_feet_reach_it(model: synstand.Model) -> None:
-    """The paper's −100 ms never reaches η, and the default's (engine 0.12: unable to lift; engine
-    0.11, the soft_face variant: it falls forward before; engine 0.10, hard_switch: unable to
-    lift) neither; the pinned_feet variant's (engine 0.6) reaches η and falls after its success
+    """The paper's −100 ms never reaches η, and the default's (engine 0.13: it falls forward
+    before, as engine 0.11's, the soft_face variant; engine 0.12, srs_blind, and engine 0.10,
+    hard_switch: unable to lift) neither; the pinned_feet variant's (engine 0.6) reaches η and falls after its success
     (a missed claim, pinned)."""
     eta = model.get("outcome.height_threshold_m")
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)

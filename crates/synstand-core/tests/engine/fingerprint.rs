@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "5fe983768348e7cb176d2e255480d3071843068d8aabf1d6063dc50acdb17f43";
+const PINNED: &str = "475b7d6efa0e7b98dad23ac1ab680c29d02bd98f5a434e72c73b2668c90becb9";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -114,12 +114,13 @@ fn default_model_stands_stays_up_and_survives_a_push() {
 
 /// Falls stay physical: a run that falls ends when the body reaches the floor or the chair, so
 /// no point of the body is ever more than 1 cm below the floor (issue 7's δ3 ∈ {−150, −100,
-/// +150} ms, and −190 ms; on engine 0.6 the first three fall, +150 ms stays up). A body that
-/// never rose and stays seated (engine 0.8's −100 ms) is not lying down: it may sit to the end.
+/// +150} ms, and −190 and −50 ms; on engine 0.6 the first three fall, +150 ms stays up). A body
+/// that never rose and stays seated (engine 0.8's −100 ms), or fell back onto the seat and sits
+/// there (engine 0.13's −190 and −150 ms), is not lying down: it may sit to the end.
 #[test]
 fn fallen_bodies_stop_at_the_floor() {
     let mut fell = 0;
-    for shift in [-0.19, -0.15, -0.10, 0.15] {
+    for shift in [-0.19, -0.15, -0.10, -0.05, 0.15] {
         let mut m = Model::default();
         m.set_param("synergy.3.onset_shift_s", shift).unwrap();
         let r = simulate(&Engine::new(m), None, true);
@@ -128,7 +129,8 @@ fn fallen_bodies_stop_at_the_floor() {
         assert!(lowest >= -0.01, "δ3 = {shift}: lowest point {lowest} m");
         let end = r.outcome.metric("end_time_s").unwrap();
         assert_eq!(tr.t.last().copied(), Some(end));
-        let seated = r.outcome.label == Label::UnableToLift && r.outcome.metric("body_down_time_s").unwrap().is_nan();
+        let on_the_seat = matches!(r.outcome.label, Label::UnableToLift | Label::FellBackward);
+        let seated = on_the_seat && r.outcome.metric("body_down_time_s").unwrap().is_nan();
         if seated {
             assert!(lowest > 0.1, "δ3 = {shift}: a seated body is on the chair ({lowest} m)");
         } else if !r.outcome.stays_up {
@@ -136,7 +138,7 @@ fn fallen_bodies_stop_at_the_floor() {
             assert!(end < 10.0, "δ3 = {shift}: a fallen body is not simulated lying down (ended at {end} s)");
         }
     }
-    assert!(fell >= 3, "the early shifts fall ({fell} of 4)");
+    assert!(fell >= 2, "the falls forward reach the floor ({fell} of 5)");
 }
 
 /// The hand-over (`stance.handover`, the default): once engaged, the activation is the
