@@ -11,7 +11,7 @@ import pytest
 import synstand
 
 #: The shifts whose knee swings back against the face (engine 0.10: 8–11 cm deep at 10 kN/m; engine
-#: 0.12: 1.25–1.33 cm at 300 kN/m).
+#: 0.12: 1.25–1.33 cm at 300 kN/m; engine 0.13: 0.93–1.11 cm at -150 … -75 ms, +150 ms stands).
 SHIFTS_S = (-0.15, -0.125, -0.10, -0.075, 0.15)
 
 
@@ -36,9 +36,10 @@ def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "known gap (issue 11 item 4, docs/calibration.md H23, H31, H32): engine 0.12's face (300 "
-        "kN/m) holds the knee within 1.33 cm (δ3 = -125 ms), deeper than 1 cm only during the "
-        "12-15 ms of an impact (peaks 4.7 kN); engine 0.11's 10 kN/m face let it sink 10.3 cm"
+        "known gap (issue 11 item 4, docs/calibration.md H23, H31, H32, H38): the 300 kN/m face "
+        "holds the knee within 1.11 cm on engine 0.13 (δ3 = -125 ms, impacts of up to 3.9 kN; "
+        "engine 0.12: 1.33 cm, 4.7 kN); engine 0.11's 10 kN/m "
+        "face let it sink 10.3 cm"
     ),
 )
 def test_the_default_keeps_the_knee_out_of_the_chair() -> None:

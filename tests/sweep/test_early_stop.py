@@ -56,13 +56,15 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("sweep", "point"), [("random_onsets_sobol", 1072), ("onset_amplitude_s2_s3", 46640)]
+    ("sweep", "point"), [("random_onsets_sobol", 2241), ("onset_amplitude_s2_s3", 383)]
 )
 def test_recovering_run_is_not_stopped(sweep: str, point: int) -> None:
-    """Runs that leave the support area and still stand up: on engine 0.12 the two of the 601
+    """Runs that leave the support area and still stand up: on engine 0.13 the two of the 213
     such runs in the bundled sweeps (all their points run) with the longest time from the exit to
-    success in their sweeps, 0.457 s (point 1072 of random_onsets_sobol) and 0.843 s (point
-    46640 of onset_amplitude_s2_s3, the longest of all). (Engine 0.11: points 1983 of
+    success in their sweeps, 0.526 s (point 2241 of random_onsets_sobol) and 0.972 s (point
+    383 of onset_amplitude_s2_s3, the longest of all). (Engine 0.12: points 1072 of
+    random_onsets_sobol and 46640 of onset_amplitude_s2_s3, 0.457 and 0.843 s, of 601 such runs;
+    engine 0.11: points 1983 of
     random_onsets_sobol and 46716 of onset_amplitude_s2_s3, 0.784 and 0.919 s, of 909 such runs;
     engine 0.10: points 112 of
     random_onsets_sobol and 17650 of onset_amplitude_s2_s3, the two that fell out and down the
