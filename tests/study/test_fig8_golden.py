@@ -37,8 +37,8 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
 def test_minus_100_ms_never_reaches_eta_and_pinned_feet_reach_it(model: synstand.Model) -> None:
     """The paper's −100 ms never reaches η, and the default's (engine 0.13: it falls forward
     before, as engine 0.11's, the soft_face variant; engine 0.12, srs_blind, and engine 0.10,
-    hard_switch: unable to lift) neither; the pinned_feet variant's (engine 0.6) reaches η and falls after its success
-    (a missed claim, pinned)."""
+    hard_switch: unable to lift) neither; the pinned_feet variant's (engine 0.6) reaches η and
+    falls after its success (a missed claim, pinned)."""
     eta = model.get("outcome.height_threshold_m")
     r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
     assert r.outcome.label != "stood_up"

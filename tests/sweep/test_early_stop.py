@@ -55,9 +55,7 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
         assert (stops == "unrecoverable_exit").any(), path.stem
 
 
-@pytest.mark.parametrize(
-    ("sweep", "point"), [("random_onsets_sobol", 2241), ("onset_amplitude_s2_s3", 383)]
-)
+@pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 2241), ("onset_amplitude_s2_s3", 383)])
 def test_recovering_run_is_not_stopped(sweep: str, point: int) -> None:
     """Runs that leave the support area and still stand up: on engine 0.13 the two of the 213
     such runs in the bundled sweeps (all their points run) with the longest time from the exit to
