@@ -2,7 +2,8 @@
 
 Each bundled sweep (sweeps/*.toml) runs on a strided subset of its points twice: as the spec
 says, and with `[sweep] early_stop = true` (`outcome.early_stop` after a fall after success,
-`outcome.stop_at_unrecoverable_exit` after an exit before success with no recovery possible).
+`outcome.stop_at_unrecoverable_exit` after an exit before success with no recovery possible,
+`outcome.stop_when_still` once a run that stood up holds still with every time input over).
 Every class must be equal; the early runs must end no later, and some of them at an
 unrecoverable exit (else the test proves nothing). `stays_up = false` (the run ends at success)
 must keep label and strategy. The subsets are strided (every k-th point, about 300 per sweep)
@@ -96,3 +97,29 @@ def test_stop_at_success_keeps_label_and_strategy() -> None:
     assert not short["stays_up"][stood].any()
     end, succ = METRICS.index("end_time_s"), METRICS.index("success_time_s")
     np.testing.assert_array_equal(short["metrics"][stood, end], full["metrics"][stood, succ])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sweep", ["onset_d1_d3", "random_onsets_sobol"])
+def test_still_stop_keeps_every_class_at_the_ten_second_horizon(sweep: str) -> None:
+    """`outcome.stop_when_still` (in EARLY_STOP_SWITCHES) matters where a run outlasts its inputs:
+    at the model's 10 s horizon (the bundled grids run 3 s, which ends before S4's drive does).
+    On a strided subset every class equals the full runs', and every run that stays up ends
+    `still`, before the horizon. (All points: docs/performance.md, engine 0.13.)"""
+    spec = load_spec(next(p for p in SWEEPS if p.stem == sweep))
+    idx = _subset(spec.n_points)
+    m = spec.model()
+
+    def run(changes: dict) -> dict:
+        mm = m.replace(changes) if changes else m
+        return _core.SweepEngine(mm.core, spec.blocks, 10.0, 2).run_indices(idx)
+
+    full, early = run({}), run(EARLY_STOP_SWITCHES)
+    for k in ("label", "strategy", "stays_up", "fall_direction"):
+        np.testing.assert_array_equal(early[k], full[k], err_msg=f"{sweep}: {k}")
+    up = np.asarray(full["stays_up"], dtype=bool)
+    assert up.any(), sweep
+    stops = np.array(STOP_REASONS)[early["stop_reason"]]
+    assert (stops[up] == "still").all() and not (stops[~up] == "still").any()
+    end = METRICS.index("end_time_s")
+    assert (early["metrics"][up, end] < 10.0).all()

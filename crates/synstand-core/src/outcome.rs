@@ -61,6 +61,8 @@ pub enum StopReason {
     UnrecoverableExit,
     /// Success with the strategy decided, `stays_up` not asked for (`outcome.stays_up_needed`).
     Success,
+    /// Stood up and holds still with nothing left to change it (`outcome.stop_when_still`).
+    Still,
 }
 
 impl StopReason {
@@ -72,15 +74,17 @@ impl StopReason {
             StopReason::LaterFall => "later_fall",
             StopReason::UnrecoverableExit => "unrecoverable_exit",
             StopReason::Success => "success",
+            StopReason::Still => "still",
         }
     }
-    pub const ALL: [StopReason; 6] = [
+    pub const ALL: [StopReason; 7] = [
         StopReason::Horizon,
         StopReason::Diverged,
         StopReason::BodyContact,
         StopReason::LaterFall,
         StopReason::UnrecoverableExit,
         StopReason::Success,
+        StopReason::Still,
     ];
 }
 
@@ -277,6 +281,8 @@ pub struct Tracker {
     /// When the fall became unrecoverable ([`OutcomeTracker::unrecoverable`]) first held: a run
     /// that diverges after it is labelled by its fall, not `diverged`.
     fall_decided_s: Option<f64>,
+    /// Since when every joint's |θ̇| has been at most `still_speed_radps` (reset when one is not).
+    still_since: Option<f64>,
 }
 
 impl Tracker {
@@ -325,6 +331,7 @@ impl Tracker {
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
+            still_since: None,
         }
     }
 
@@ -339,6 +346,11 @@ impl Tracker {
         self.prev_t = Some(s.t);
         let (x, y) = (s.com.x, s.com.y);
         let inside = self.inside(x);
+        if s.qd.iter().all(|v| v.abs() <= self.c.still_speed_radps) {
+            self.still_since.get_or_insert(s.t);
+        } else {
+            self.still_since = None;
+        }
 
         // Seat-off: the chair force reaches zero (after contact, or at once if never seated).
         if self.seat_off.is_none() {
@@ -491,6 +503,23 @@ impl Tracker {
             Some(StopReason::Success)
         } else {
             None
+        }
+    }
+
+    /// The body stood up and holds still, with nothing left that could move it: the stance stage
+    /// engaged, every time input constant from `inputs_constant_from_s` on (the synergies' drive,
+    /// the reference, a push), and every joint's |θ̇| at most `still_speed_radps` for
+    /// `still_hold_s`. What remains of the stance stage's ramps decays as e^(−t/T) (T = 0.2 s);
+    /// a still body under constant inputs at a stable equilibrium stays there. Not a theorem: a
+    /// test proven on the bundled sweeps (tests/sweep/test_early_stop.py: every label, strategy
+    /// and stays_up unchanged).
+    pub fn still(&self, inputs_constant_from_s: f64) -> bool {
+        match (self.still_since, self.prev_t, self.stance_engaged_s) {
+            (Some(since), Some(t), Some(engaged)) => {
+                let from = since.max(engaged).max(inputs_constant_from_s);
+                self.success.is_some() && self.later_fall.is_none() && self.body_down.is_none() && t - from >= self.c.still_hold_s
+            }
+            _ => false,
         }
     }
 

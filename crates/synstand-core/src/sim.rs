@@ -4,7 +4,7 @@ use crate::chair::{knee_contact_torques, knee_face_depth};
 use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT, STRETCH_AT};
 use crate::integrator::rk4_step;
-use crate::model::{ComBody, Model, Reference, Resistance, N_MUSCLES};
+use crate::model::{ComBody, Model, Reference, Resistance, TemporalPattern, N_MUSCLES};
 use crate::muscle::Vec12;
 use crate::outcome::{Outcome, Sample, StopReason, Tracker};
 use crate::postural::DelayLine;
@@ -165,6 +165,26 @@ pub fn initial_state(m: &Model) -> State {
     x
 }
 
+/// The time from which no input of the run changes with time (the still stop's condition,
+/// `Tracker::still`): the end of every synergy's drive (its pattern's end plus its onset shift,
+/// eq. 16), of the reference motion, and of a push (`perturbation`).
+fn inputs_constant_from(m: &Model, reference_end_s: f64) -> f64 {
+    let drive_end = m
+        .synergies
+        .iter()
+        .map(|syn| {
+            syn.onset_shift_s
+                + match &syn.pattern {
+                    TemporalPattern::Trapezoid(tr) => tr.offset_s,
+                    TemporalPattern::Sampled(p) => p.t0_s + (p.values.len() - 1) as f64 * p.dt_s,
+                }
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let p = &m.perturbation;
+    let push_end = if p.force_x_n != 0.0 { p.start_s + p.duration_s } else { f64::NEG_INFINITY };
+    drive_end.max(reference_end_s).max(push_end)
+}
+
 /// Run the model for `duration_s` (the model's `simulation.duration_s` if None).
 ///
 /// The whole loop runs as an AVX2 build where the CPU has it (the RK4 state arithmetic then
@@ -254,6 +274,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
     let mut end = out.clone();
     let runaway = m.outcome.runaway_speed_radps;
     let reference_end_s = m.reference.t0_s + (m.reference.q_rad.len() - 1) as f64 * m.reference.dt_s;
+    let inputs_constant_from_s = inputs_constant_from(m, reference_end_s);
 
     // Without short-circuits (a fold of `&`), so that the test of the 44 values vectorises.
     let valid = |x: &State| {
@@ -330,6 +351,10 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
                 }
                 if let Some(why) = tracker.decided(&m.outcome) {
                     tracker.mark_stop(why);
+                    break;
+                }
+                if m.outcome.stop_when_still && tracker.still(inputs_constant_from_s) {
+                    tracker.mark_stop(StopReason::Still);
                     break;
                 }
             }

@@ -59,7 +59,11 @@ _SWEEP_KEYS = {"name", "duration_s", "model", "seed", "chunk_size", "description
 
 #: The model switches behind the spec's [sweep] early_stop = true (issue 15): every stop that
 #: keeps each row's label, strategy and stays_up (tests/sweep/test_early_stop.py).
-EARLY_STOP_SWITCHES = {"outcome.early_stop": True, "outcome.stop_at_unrecoverable_exit": True}
+EARLY_STOP_SWITCHES = {
+    "outcome.early_stop": True,
+    "outcome.stop_at_unrecoverable_exit": True,
+    "outcome.stop_when_still": True,
+}
 #: ... and behind [sweep] stays_up = false: the run ends at success (stays_up unknown, null).
 NO_STAYS_UP_SWITCHES = {"outcome.stays_up_needed": False}
 _DESIGN_KEYS = {"kind", "n", "seed"}

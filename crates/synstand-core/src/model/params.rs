@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 18] = [
+pub const SWITCH_PATHS: [&str; 19] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -37,6 +37,7 @@ pub const SWITCH_PATHS: [&str; 18] = [
     "stance.foot_in_model",
     "stance.srs_in_model",
     "stance.nonlinear_advance",
+    "outcome.stop_when_still",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -185,6 +186,8 @@ impl Model {
         f("outcome.collapse_height_m", &mut o.collapse_height_m, "m", 0.0, 3.0);
         f("outcome.runaway_speed_radps", &mut o.runaway_speed_radps, "rad/s", 1.0, 1e4);
         f("outcome.seat_depth_limit_m", &mut o.seat_depth_limit_m, "m", 0.01, 1.0);
+        f("outcome.still_speed_radps", &mut o.still_speed_radps, "rad/s", 1e-6, 1.0);
+        f("outcome.still_hold_s", &mut o.still_hold_s, "s", 0.01, 10.0);
     }
 
     /// Every numeric parameter with value, unit and allowed range, in a fixed order.
@@ -224,7 +227,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v, w] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -244,6 +247,7 @@ impl Model {
             (r, &mut self.stance.foot_in_model),
             (u, &mut self.stance.srs_in_model),
             (v, &mut self.stance.nonlinear_advance),
+            (w, &mut self.outcome.stop_when_still),
         ]
     }
 

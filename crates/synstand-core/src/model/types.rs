@@ -371,6 +371,16 @@ pub struct OutcomeCriteria {
     /// false ends it at success (once the strategy is decided) and leaves `stays_up` unknown.
     #[serde(default = "yes")]
     pub stays_up_needed: bool,
+    /// Issue 15: end a run that stood up once it holds still — the stance stage engaged, the
+    /// synergies' drive, the reference and any push over, and every joint's |θ̇| at most
+    /// `still_speed_radps` for `still_hold_s` (`outcome::Tracker::still`, proven on the bundled
+    /// sweeps); it stays up (stop reason `still`).
+    #[serde(default)]
+    pub stop_when_still: bool,
+    #[serde(default = "default_still_speed_radps")]
+    pub still_speed_radps: f64,
+    #[serde(default = "default_still_hold_s")]
+    pub still_hold_s: f64,
     /// With `stop_at_body_contact`: the hip deeper than this under the seat's surface, inside
     /// its span, is inside the chair, not on it (a seated body compresses the seat ≤ 0.09 m; a
     /// backward fall brings the hip back into the span from behind, 0.30–0.42 m deep).
@@ -380,6 +390,14 @@ pub struct OutcomeCriteria {
 
 fn yes() -> bool {
     true
+}
+
+fn default_still_speed_radps() -> f64 {
+    1e-3
+}
+
+fn default_still_hold_s() -> f64 {
+    0.5
 }
 
 fn default_seat_depth_limit_m() -> f64 {

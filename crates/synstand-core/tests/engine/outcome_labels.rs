@@ -6,7 +6,7 @@ use crate::common;
 
 use synstand_core::chair::{knee_contact_torques, knee_face_depth};
 use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
-use synstand_core::outcome::{Label, Outcome, Sample, Strategy, Tracker};
+use synstand_core::outcome::{Label, Outcome, Sample, StopReason, Strategy, Tracker};
 use synstand_core::sim::{simulate, SimResult};
 use synstand_core::skeletal::{Vec2, Vec4};
 use synstand_core::Engine;
@@ -262,6 +262,49 @@ fn early_stop_ends_a_settled_run() {
     let end = early.outcome.metric("end_time_s").unwrap();
     assert!((end - fall_t).abs() < 1.5e-3, "stopped at {end}, the fall was at {fall_t}");
     assert!(early.trajectory.unwrap().len() < full.trajectory.unwrap().len());
+}
+
+/// The still stop (`outcome.stop_when_still`, issue 15): a run that stood up ends once every
+/// time input is over (here S4's offset, after the reference's end) and every joint has been
+/// within `still_speed_radps` for `still_hold_s`; label, strategy and stays_up are the full
+/// run's. A push still to come, a body that moves, or a fall keep it going.
+#[test]
+fn still_stop_ends_a_run_that_holds_still_and_nothing_else() {
+    let mut m = Model::default();
+    m.set_param("outcome.stop_when_still", 1.0).unwrap();
+    let drive_end =
+        (1..=m.synergies.len()).map(|k| m.get_param(&format!("synergy.{k}.offset_s")).unwrap()).fold(f64::NEG_INFINITY, f64::max);
+    let hold = m.outcome.still_hold_s;
+    let full = simulate(&Engine::new(Model::default()), Some(10.0), true);
+    let still = simulate(&Engine::new(m.clone()), Some(10.0), true);
+    assert_eq!(still.outcome.stop, StopReason::Still);
+    assert_eq!(
+        (still.outcome.label, still.outcome.strategy, still.outcome.stays_up),
+        (full.outcome.label, full.outcome.strategy, full.outcome.stays_up)
+    );
+    assert!(full.outcome.stays_up);
+    let end = still.outcome.metric("end_time_s").unwrap();
+    assert!(end >= drive_end + hold && end < drive_end + hold + 2e-3, "ended at {end} s (drive over at {drive_end} s)");
+    // From there on the full run does not move: every joint within the bound to the horizon.
+    let tr = full.trajectory.unwrap();
+    let from = tr.t.iter().position(|&t| t >= end - hold).unwrap();
+    let bound = m.outcome.still_speed_radps;
+    assert!((from..tr.len()).all(|i| (0..4).all(|j| tr.qd[4 * i + j].abs() <= bound)));
+    // A push at 5 s: the run goes on past it, and still stops only once it is over.
+    let mut pushed = m.clone();
+    for (p, v) in [("perturbation.force_x_n", 60.0), ("perturbation.start_s", 5.0), ("perturbation.duration_s", 0.1)] {
+        pushed.set_param(p, v).unwrap();
+    }
+    let r = simulate(&Engine::new(pushed), Some(10.0), false).outcome;
+    assert_eq!(r.stop, StopReason::Still);
+    assert!(r.stays_up && r.metric("end_time_s").unwrap() >= 5.1 + hold);
+    // A hold longer than what is left of the run never stops it; a fall never does.
+    let mut long_hold = m.clone();
+    long_hold.set_param("outcome.still_hold_s", 10.0 - drive_end + 0.01).unwrap();
+    assert_eq!(simulate(&Engine::new(long_hold), Some(10.0), false).outcome.stop, StopReason::Horizon);
+    let mut early_s3 = m;
+    early_s3.set_param("synergy.3.onset_shift_s", -0.10).unwrap();
+    assert_ne!(simulate(&Engine::new(early_s3), Some(10.0), false).outcome.stop, StopReason::Still);
 }
 
 #[test]
