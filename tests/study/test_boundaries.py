@@ -39,6 +39,12 @@ def test_boundaries_bracket_real_changes_and_match_a_scan(model: synstand.Model)
     assert coarse and all(any(abs(c.at_s - f.at_s) <= 0.0005 for f in found) for c in coarse)
 
 
+def test_early_stop_leaves_every_boundary_where_it_is(model: synstand.Model) -> None:
+    """`find` runs with the sweep's early stop (the default): the same boundaries, to the bit, as
+    with every run to its horizon."""
+    assert B.find(model) == B.find(model, early_stop=False)
+
+
 def test_bad_ranges_are_refused(model: synstand.Model) -> None:
     with pytest.raises(synstand.SynstandError, match="lo < hi"):
         B.find(model, lo_s=0.1, hi_s=-0.1)
