@@ -33,7 +33,9 @@ class Boundary:
         return 0.5 * (self.below_s + self.above_s)
 
 
-def classes(model: Model, key: str, values: np.ndarray, threads: int = 2, early_stop: bool = True) -> list[str]:
+def classes(
+    model: Model, key: str, values: np.ndarray, threads: int = 2, early_stop: bool = True
+) -> list[str]:
     """The outcome class at each value of `key`: the label, its strategy if stood up, and
     `/stays_up` when the body stays up to the horizon. With `early_stop` the runs end once their
     class is decided (the sweep's `early_stop = true`, which keeps every class: tested on the
