@@ -26,9 +26,9 @@ SWEEPS = sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml"))
 POINTS_PER_SWEEP = 300
 
 
-def _run(spec, changes: dict, idx: np.ndarray) -> dict:
+def _run(spec, changes: dict, idx: np.ndarray, duration_s: float | None = None) -> dict:
     m = spec.model().replace(changes) if changes else spec.model()
-    return _core.SweepEngine(m.core, spec.blocks, spec.duration_s, 2).run_indices(idx)
+    return _core.SweepEngine(m.core, spec.blocks, duration_s or spec.duration_s, 2).run_indices(idx)
 
 
 def _subset(n: int) -> np.ndarray:
@@ -108,13 +108,7 @@ def test_still_stop_keeps_every_class_at_the_ten_second_horizon(sweep: str) -> N
     `still`, before the horizon. (All points: docs/performance.md, engine 0.13.)"""
     spec = load_spec(next(p for p in SWEEPS if p.stem == sweep))
     idx = _subset(spec.n_points)
-    m = spec.model()
-
-    def run(changes: dict) -> dict:
-        mm = m.replace(changes) if changes else m
-        return _core.SweepEngine(mm.core, spec.blocks, 10.0, 2).run_indices(idx)
-
-    full, early = run({}), run(EARLY_STOP_SWITCHES)
+    full, early = _run(spec, {}, idx, 10.0), _run(spec, EARLY_STOP_SWITCHES, idx, 10.0)
     for k in ("label", "strategy", "stays_up", "fall_direction"):
         np.testing.assert_array_equal(early[k], full[k], err_msg=f"{sweep}: {k}")
     up = np.asarray(full["stays_up"], dtype=bool)

@@ -281,7 +281,8 @@ pub struct Tracker {
     /// When the fall became unrecoverable ([`OutcomeTracker::unrecoverable`]) first held: a run
     /// that diverges after it is labelled by its fall, not `diverged`.
     fall_decided_s: Option<f64>,
-    /// Since when every joint's |θ̇| has been at most `still_speed_radps` (reset when one is not).
+    /// With `stop_when_still`: since when every joint's |θ̇| has been at most `still_speed_radps`
+    /// (reset when one is not).
     still_since: Option<f64>,
 }
 
@@ -346,10 +347,12 @@ impl Tracker {
         self.prev_t = Some(s.t);
         let (x, y) = (s.com.x, s.com.y);
         let inside = self.inside(x);
-        if s.qd.iter().all(|v| v.abs() <= self.c.still_speed_radps) {
-            self.still_since.get_or_insert(s.t);
-        } else {
-            self.still_since = None;
+        if self.c.stop_when_still {
+            if s.qd.iter().all(|v| v.abs() <= self.c.still_speed_radps) {
+                self.still_since.get_or_insert(s.t);
+            } else {
+                self.still_since = None;
+            }
         }
 
         // Seat-off: the chair force reaches zero (after contact, or at once if never seated).
