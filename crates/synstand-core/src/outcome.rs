@@ -275,8 +275,8 @@ pub struct Tracker {
     /// The largest `Sample::knee_face_depth_m` of the run.
     max_knee_face_depth: f64,
     stop: StopReason,
-    /// Since when the CoM, after an exit before success, has been outside on the exit side,
-    /// moving away and down (reset when any of these stops holding).
+    /// Since when the CoM, after an exit before success, has been outside the support area
+    /// (on either side), moving away from it and down (reset when any of these stops holding).
     falling_out_since: Option<f64>,
     /// When the fall became unrecoverable ([`OutcomeTracker::unrecoverable`]) first held: a run
     /// that diverges after it is labelled by its fall, not `diverged`.
@@ -390,13 +390,14 @@ impl Tracker {
             self.exit = Some((s.t, dir));
         }
         self.was_inside = inside;
-        if let (Some((_, dir)), None, true) = (self.exit, self.success, dt > 0.0) {
-            // The CoM's velocity as the backward difference over the step.
+        if let (Some(_), None, true) = (self.exit, self.success, dt > 0.0) {
+            // The CoM's velocity as the backward difference over the step. Either side: a body
+            // that left backward may come back over the feet and fall forward (engine 0.13's
+            // δ3 ≈ −58 ms: out behind the heels at 1.6 s, folded forward over the toes at
+            // 3.2 s); its label stays the first exit's (the paper's rule), but its fall is as
+            // decided as one on the exit side.
             let (vx, vy) = ((x - self.last.com.x) / dt, (y - self.last.com.y) / dt);
-            let out_away = match dir {
-                Label::FellForward => x > self.c.support_x_max_m && vx > 0.0,
-                _ => x < self.c.support_x_min_m && vx < 0.0,
-            };
+            let out_away = (x > self.c.support_x_max_m && vx > 0.0) || (x < self.c.support_x_min_m && vx < 0.0);
             if out_away && vy < 0.0 {
                 self.falling_out_since.get_or_insert(s.t);
             } else {
@@ -527,12 +528,13 @@ impl Tracker {
     }
 
     /// No recovery is possible after an exit before success: the CoM has been outside the
-    /// support area on the side it left by, moving away from it and downward, for
+    /// support area (either side), moving away from it and downward, for
     /// [`NO_RECOVERY_HOLD_S`] without a break. Success needs the CoM back over the feet *and*
-    /// up at η; the runs that recover (MODEL.md's −100 ms run dips behind the feet) are still
-    /// rising or already coming back while outside. Not a theorem: a test proven on the bundled
-    /// sweeps (tests/sweep/test_early_stop.py: every label, strategy and stays_up unchanged;
-    /// in their recovering runs the CoM never moved away and down at once, not for 1 ms).
+    /// up at η; the runs that recover (MODEL.md's −100 ms run dips behind the feet) are mostly
+    /// still rising or already coming back while outside. Not a theorem: a test proven on the
+    /// bundled sweeps (tests/sweep/test_early_stop.py: every label, strategy and stays_up
+    /// unchanged; on engine 0.13, in all 213 of their recovering runs, the longest spell out,
+    /// away and down is 156 ms, docs/sweeps.md).
     pub fn unrecoverable(&self) -> bool {
         match (self.exit, self.falling_out_since, self.prev_t) {
             (Some(_), Some(since), Some(t)) => self.success.is_none() && t - since >= NO_RECOVERY_HOLD_S,
@@ -673,6 +675,22 @@ mod tests {
         let tr = track(path, 0.2 + 1.2 * NO_RECOVERY_HOLD_S);
         assert!(tr.unrecoverable());
         assert_eq!(tr.label(), Label::FellForward);
+    }
+
+    #[test]
+    fn a_fall_over_the_other_side_is_decided_and_keeps_the_first_exits_label() {
+        // Out behind the heels (x_min = −0.1 m) at 0.2 s, back over the feet, then out over the
+        // toes (x_max = 0.2 m) and down from 0.5 s.
+        let path = |t: f64| match t {
+            t if t < 0.2 => (0.0, 0.8),
+            t if t < 0.3 => (-0.11, 0.8),
+            t if t < 0.5 => (0.0, 0.8),
+            t => (0.21 + (t - 0.5), 0.8 - (t - 0.5)),
+        };
+        assert!(!track(path, 0.5 + 0.8 * NO_RECOVERY_HOLD_S).unrecoverable());
+        let tr = track(path, 0.5 + 1.2 * NO_RECOVERY_HOLD_S);
+        assert!(tr.unrecoverable());
+        assert_eq!(tr.label(), Label::FellBackward);
     }
 
     #[test]

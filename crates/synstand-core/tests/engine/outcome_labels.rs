@@ -221,6 +221,20 @@ fn runaway_and_non_finite_states_end_a_simulation_as_diverged() {
 }
 
 #[test]
+fn a_body_that_leaves_backward_and_falls_forward_is_a_fall_not_diverged() {
+    // Engine 0.13's default at δ3 = −58 ms: the CoM leaves behind the heels at 1.61 s, comes back
+    // over the feet short of η, the trunk folds forward and the body falls out over the toes
+    // from 3.0 s; past the ankle's range its state runs away at 3.54 s. Its fall was decided
+    // before that (out, away and down from 3.16 s), so its label is its first exit's.
+    let mut m = Model::default();
+    m.set_param("synergy.3.onset_shift_s", -0.058).unwrap();
+    let r = simulate(&Engine::new(m), Some(10.0), false);
+    assert_eq!(r.outcome.label, Label::FellBackward);
+    let exit = r.outcome.metric("exit_time_s").unwrap();
+    assert!((1.5..1.7).contains(&exit), "exit at {exit} s");
+}
+
+#[test]
 fn early_stop_ends_a_settled_run() {
     // A passive body standing with a slight forward lean, no chair: the CoM starts over the
     // feet above η (success at t = 0), then the chain buckles or topples (a later fall), after
