@@ -4,13 +4,14 @@ use crate::chair::{knee_contact_torques, knee_face_depth};
 use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT, STRETCH_AT};
 use crate::integrator::rk4_step;
-use crate::model::{ComBody, Model, Reference, Resistance, TemporalPattern, N_MUSCLES};
+use crate::model::{ComBody, Model, Reference, Resistance, N_MUSCLES};
 use crate::muscle::Vec12;
 use crate::outcome::{Outcome, Sample, StopReason, Tracker};
 use crate::postural::DelayLine;
 use crate::reference;
 use crate::skeletal::{Vec2, Vec4};
 use crate::stance::StanceMemory;
+use crate::synergy;
 
 /// Recorded trajectory, row-major columns (one row per accepted step, plus the final state).
 #[derive(Debug, Clone, Default)]
@@ -169,17 +170,7 @@ pub fn initial_state(m: &Model) -> State {
 /// `Tracker::still`): the end of every synergy's drive (its pattern's end plus its onset shift,
 /// eq. 16), of the reference motion, and of a push (`perturbation`).
 fn inputs_constant_from(m: &Model, reference_end_s: f64) -> f64 {
-    let drive_end = m
-        .synergies
-        .iter()
-        .map(|syn| {
-            syn.onset_shift_s
-                + match &syn.pattern {
-                    TemporalPattern::Trapezoid(tr) => tr.offset_s,
-                    TemporalPattern::Sampled(p) => p.t0_s + (p.values.len() - 1) as f64 * p.dt_s,
-                }
-        })
-        .fold(f64::NEG_INFINITY, f64::max);
+    let drive_end = m.synergies.iter().map(synergy::signal_end_s).fold(f64::NEG_INFINITY, f64::max);
     let p = &m.perturbation;
     let push_end = if p.force_x_n != 0.0 { p.start_s + p.duration_s } else { f64::NEG_INFINITY };
     drive_end.max(reference_end_s).max(push_end)

@@ -41,6 +41,16 @@ pub fn synergy_signal(syn: &Synergy, t: f64) -> f64 {
     syn.amplitude_scale * c
 }
 
+/// The time from which `synergy_signal` is 0 for good: the pattern's end (a trapezoid's offset,
+/// a sampled pattern's last sample) plus the onset shift δ_j.
+pub fn signal_end_s(syn: &Synergy) -> f64 {
+    syn.onset_shift_s
+        + match &syn.pattern {
+            TemporalPattern::Trapezoid(tr) => tr.offset_s,
+            TemporalPattern::Sampled(s) => s.t0_s + (s.values.len() - 1) as f64 * s.dt_s,
+        }
+}
+
 /// Muscle activations at time t, eq. (16), clipped to the muscle law's [0, 1]; writes the
 /// synergy signals into `signals` (one per synergy).
 #[inline(always)]
