@@ -8,6 +8,7 @@ import pytest
 
 import synstand
 from synstand.data import extract, inverse, nmf, patterns, subject
+from synstand.model import MODELS_DIR
 from tools.calibration import nominal
 
 pytestmark = pytest.mark.slow  # the module fixtures generate and extract a subject (≥ 10 s)
@@ -116,13 +117,13 @@ def test_shape_report_covers_model_md_ranges(model):
 @pytest.fixture(scope="module")
 def default_subject_extraction(tmp_path_factory):
     """The done-when of issue 3: `synstand subject generate --trials 17 --seed 0` (ground truth: the
-    provisional set) + `synstand extract`, on the model the reference subject was designed for
-    (the own-posture variant, the default before issue 7; `make nominal` does the same). ≈ 15 s."""
+    provisional set, the calibration rule's from the torque-aware refit) + `synstand extract`, on
+    the default model, as `make nominal` does (steps 7–9). ≈ 15 s."""
     d = tmp_path_factory.mktemp("default_subject")
-    own = synstand.Model.variant("own_posture")
-    truth = subject.provisional_model(own)
+    default = synstand.Model.default()
+    truth = subject.provisional_model(default)
     s = subject.generate(d, n_trials=17, seed=0, model=truth)
-    ex = extract.from_trials(s["trials"], model=own, restarts=10, seed=0)
+    ex = extract.from_trials(s["trials"], model=default, restarts=10, seed=0)
     return truth, ex
 
 
@@ -146,11 +147,11 @@ def test_default_subject_extraction_chooses_four_synergies_in_the_paper_roles(de
         assert w[names.index(role)] >= 0.5 * w.max(), (j + 1, role, dict(zip(names, w.round(2))))
 
 
-def test_default_model_nominal_set_is_the_extraction_of_the_default_subject(default_subject_extraction):
+def test_extracted_set_is_the_extraction_of_the_default_subject(default_subject_extraction):
     """models/extracted_synergies.toml is what `make nominal` extracts from the reference subject
-    (the start set of the default model's calibration, and the own-posture variant's synergies)."""
+    (the start set of the default model's calibration, step 10)."""
     _, ex = default_subject_extraction
-    syn = synstand.Model.variant("own_posture").synergies()
+    syn = synstand.Model.default().with_synergies(MODELS_DIR / "extracted_synergies.toml").synergies()
     w = np.stack([np.asarray(s["weights"], float) for s in syn], axis=1)
     assert w.shape == (12, 4)
     np.testing.assert_allclose(w, ex.W12, atol=1e-9)
@@ -183,12 +184,17 @@ def test_default_subject_onsets_in_order_1_to_4(default_subject_extraction):
     assert on == sorted(on)
 
 
-def test_default_subject_s3_is_vas_and_es(default_subject_extraction):
-    """S3 = VAS + ES (the paper's roles): both ≥ half of S3's largest weight, and S3 carries the
-    largest share of ES's drive (weight × amplitude) of the four synergies."""
+def test_default_subject_s3_is_vas_but_es_follows_the_lumbar_need(default_subject_extraction):
+    """The paper's S3 = VAS + ES does not emerge from the chain with no hand edit (docs/calibration.md
+    H33; issue 12 asks to report it, not to edit it in): S3 holds VAS (≥ half of its largest weight)
+    and carries the largest share of VAS's drive (weight × amplitude), but ES's largest share is
+    in S2, with LD: eq. (15) makes ES follow the motion's lumbar-extension need, which ends before
+    the knee's (docs/calibration.md, History 5)."""
     _, ex = default_subject_extraction
     names = list(synstand._core.MUSCLE_NAMES)
     w = ex.W12[:, 2]
-    assert w[names.index("ES")] >= 0.5 * w.max() and w[names.index("VAS")] >= 0.5 * w.max()
+    assert w[names.index("VAS")] >= 0.5 * w.max()
     amp = np.array([tr["amplitude"] for tr in ex.analysis.trapezoids])
-    assert int(np.argmax(ex.W12[names.index("ES")] * amp)) == 2
+    assert int(np.argmax(ex.W12[names.index("VAS")] * amp)) == 2
+    assert int(np.argmax(ex.W12[names.index("ES")] * amp)) == 1
+    assert int(np.argmax(ex.W12[:, 1])) == names.index("LD")

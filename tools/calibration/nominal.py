@@ -1,50 +1,45 @@
 # Over 400 lines: the whole calibration chain (steps 1–9) of a design-time tool.
-"""Derive the default model's reference motion and nominal synergy set, reproducibly.
+"""Derive the default model's reference motion and nominal synergy set, reproducibly: one chain.
 
 `python -m tools.calibration.nominal --out models` from the repository root (or `make nominal`)
-regenerates the reference subject's ground truth `models/provisional_synergies.toml` (step 6b) and
-`models/nominal_synergies.toml` (steps 7–9) from the shipped reference motion and torque-aware
+regenerates the reference subject's ground truth `models/provisional_synergies.toml` (step 6b),
+its extraction `models/extracted_synergies.toml` (steps 7–9) and the default model's nominal set
+`models/nominal_synergies.toml` (step 10) from the shipped reference motion and torque-aware
 refit, and updates the hashes in `models/default.toml`; with `--rederive` it first re-derives those
-fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item 6; docs/model.md §5):
+fixed inputs too (steps 1–6, and the variants' sets). The chain (issue 2, item 6; issue 12, item 2:
+one rule, no hand edit; docs/model.md §5, docs/calibration.md H33):
 
 1. reference motion: optimised smooth sit-to-stand (`reference_design`);
 2. inverse dynamics along it: the joint torques needed, with joint resistance and chair;
-3. the torques the closed loop itself adds along the reference are subtracted: the
-   intrinsic impedance (for `own_posture`: −K(θ̂ − θ̂_slow) − B θ̂̇, a drag the muscles must
-   overcome) and postural control (zero: no tracking error on the reference);
+3. the torques the closed loop itself adds along the reference are subtracted (intrinsic
+   impedance and postural control: zero tracking error on the reference);
 4. activations by the static optimisation of eq. (15) (min Σ m², exact torque equality);
 5. NMF (scikit-learn) with N synergies → W, C; trapezoid fits of C;
 6. a torque-aware refit: W and the trapezoid times adjusted by bounded least squares so that
    the synergies' muscle torques along the reference match the needed ones (trapezoids alone
    miss them by up to ±25 N·m, docs/model.md) — what remains is left to feedback
    (`models/torque_refit_synergies.toml`);
-6b. the role edit (`tools.calibration.role_edit`): the refit's lumbar extensors move from S2 to S3 and
-   the trapezoids of S2–S4 are moved, with the numbers of `role_edit.PAPER_ROLES`, so that the set
-   has the paper's roles (S3 = VAS + ES, S4 after S3) — the refit has S3 = VAS + GMA + RA.
-
-Steps 1–6b give the **provisional** set (`models/provisional_synergies.toml`). It is the
-reference subject's ground truth, not the model's nominal set. The nominal set (issue 3, item 7)
-is the **EMG-tracking** one, obtained the way a lab's would be:
-
-7. the reference subject (`synstand.data.subject.generate`, 17 trials, the seed) is generated from the
-   provisional set on the new reference motion, in a temporary folder;
+6b. the reference subject's ground truth: the calibration rule (`synstand.study.calibrate`,
+   docs/calibration.md) on the default model, started from the refit
+   (`models/provisional_synergies.toml`). No hand edit: the role edit of engines ≤ 0.13 is retired
+   (H33), and the roles are what the rule finds;
+7. the reference subject (`synstand.data.subject.generate`, 17 trials, the seed) is generated from
+   that truth on the default model, in a temporary folder;
 8. the paper's extraction runs on those C3D files (`synstand.data.extract.from_trials`: EMG chain,
    kinematics, inverse dynamics minus the closed loop, eq. (15), NMF N = 1 … 8 with the paper's
    choice of N, trapezoids), exactly as `synstand extract` does;
 9. when four synergies are found they are numbered by the paper's roles (cosine assignment to the
    template roles below) and written, with the extraction's provenance, as
-   `models/extracted_synergies.toml` (steps 7–9 run on `models/own_posture.toml`, the model the
-   reference subject was designed for; that variant is driven by this set);
-10. the calibration rule (`synstand.study.calibrate`, docs/calibration.md; issue 7/8) turns the
-   extracted set into the default model's nominal set, `models/nominal_synergies.toml`.
+   `models/extracted_synergies.toml`;
+10. the calibration rule again turns the extracted set into the default model's nominal set,
+   `models/nominal_synergies.toml`, as a lab would calibrate a model to a subject's EMG.
 
-Regenerating gives the same bytes on the same engine build. Across builds the two halves differ:
-the extraction (7–9) moves by < 1e-6 when the engine's last bits change (measured when the core's
-exp/sin/cos and linear solve were replaced, engine 0.2.0), but steps 1–6 do not — their NMF and
-refit land on another local optimum (the refit's S1 went from TA 0.99 to 0.73), and the set
-extracted from that one failed Fig. 8. So steps 1–6 are fixed, versioned inputs and only run on
-request (`--rederive`; check Fig. 8 afterwards, and the role edit's numbers were chosen for the
-shipped refit). Step 6b is arithmetic on the refit's file and runs every time.
+The rule's searches (6b, 10) take most of the time (≈ 80 min each on 2 cores); `--checkpoint DIR`
+keeps their state (DIR/truth*.ckpt, DIR/nominal*.ckpt), so an interrupted chain resumes and a
+finished one rewrites its files at once. Regenerating gives the same bytes on the same engine
+build. Across builds, steps 1–6 do not: their NMF and refit land on another local optimum when
+the engine's last bits change (engine 0.2.0: the refit's S1 went from TA 0.99 to 0.73). So steps
+1–6 are fixed, versioned inputs and only run on request (`--rederive`).
 """
 
 from __future__ import annotations
@@ -66,7 +61,6 @@ from synstand.data.inverse import closed_loop_torque
 from synstand.data.synergy_file import read_synergy_toml, write_synergy_toml
 from synstand.model import Model
 from synstand.study import calibrate as rule
-from tools.calibration import role_edit
 from tools.calibration.reference_design import DesignTargets, ReferenceDesign
 
 JOINTS = ("ankle", "knee", "hip", "trunk")
@@ -344,31 +338,23 @@ def update_hashes(model_toml: Path, names=("nominal_synergies.toml", "reference_
     model_toml.write_text(text)
 
 
-def write_ground_truth(
-    model: Model, refit_path: Path, path: Path, e: role_edit.RoleEdit = role_edit.PAPER_ROLES
-) -> Path:
-    """Step 6b: `path` = the role edit of the torque-aware refit at `refit_path` (paper-numbered)."""
-    src = read_synergy_toml(refit_path)
-    w, pats = role_edit.edit(model, src["W"], src["patterns"], e)
-    return write_synergy_toml(
-        path,
-        w,
-        pats,
-        {
-            "generator": "synstand.nominal step 6b: synstand.role_edit.edit of the torque-aware refit",
-            "role": "ground truth of the reference subject; NOT the default model's nominal set "
-            "(that is extracted from the subject)",
-            "source": f"{Path(refit_path).name} (steps 1-6), sha256 "
-            f"{hashlib.sha256(Path(refit_path).read_bytes()).hexdigest()}",
-            "note": "a design: the refit edited into the paper's roles; synthetic, not the "
-            "paper's recordings",
-            "role_edit": e.as_provenance(),
-        },
-    )
+def calibrated(start: Model, path: Path, start_name: str, seed: int, checkpoint: Path | None) -> Path:
+    """Steps 6b and 10: the calibration rule (default settings, `seed`) from `start`'s synergies,
+    written to `path`; `checkpoint` is the search's state (resumed when it exists)."""
+    settings = rule.Settings(seed=seed)
+    res = rule.calibrate(start, settings, threads=2, checkpoint=checkpoint)
+    rule.write(path, start, res, settings, start_name)
+    print(f"wrote {path} (the calibration rule from {start_name}, cost {res.cost:.2f})")
+    return path
 
 
 def extract_nominal(
-    model_provisional: Model, path: Path, seed: int = 0, n_trials: int = 17, restarts: int = 10
+    model_provisional: Model,
+    path: Path,
+    seed: int = 0,
+    n_trials: int = 17,
+    restarts: int = 10,
+    ground_truth: str = "models/provisional_synergies.toml (tools.calibration.nominal step 6b)",
 ):
     """Steps 7–9: the reference subject from the provisional set → extraction → role numbering →
     the synergy file at `path`. Returns the extraction (`extract.TrialsExtraction`)."""
@@ -390,13 +376,13 @@ def extract_nominal(
             path,
             ex,
             extra_provenance={
-                "generator": "synstand.nominal: EMG-tracking nominal set = synstand extract of "
-                "the reference subject",
-                "ground_truth": "provisional_synergies.toml (synstand.nominal steps 1-6b)",
+                "generator": "tools.calibration.nominal steps 7-9: synstand extract of the "
+                "reference subject (the start set of step 10, the calibration rule)",
+                "ground_truth": ground_truth,
                 "subject": {"n_trials": n_trials, "seed": seed, "nmf_restarts": restarts},
                 "numbering": numbering,
                 "refit": "none (the extracted set as extracted)",
-                "command": "python -m synstand.nominal --out models",
+                "command": "python -m tools.calibration.nominal --out models",
             },
         )
     return ex
@@ -416,8 +402,8 @@ def main(argv: list[str] | None = None) -> None:
         "--checkpoint",
         type=Path,
         default=None,
-        help="the calibration rule's search state (step 10), one file per search "
-        "(STEM.seedS.SUFFIX); an existing one is resumed",
+        help="folder of the calibration rule's search states (steps 6b and 10: truth*.ckpt, "
+        "nominal*.ckpt); existing ones are resumed",
     )
     ap.add_argument(
         "--rederive",
@@ -436,7 +422,7 @@ def main(argv: list[str] | None = None) -> None:
             "generator": "synstand.nominal (provisional set: static optimisation → NMF → "
             "trapezoids → torque-aware refit)",
             "role": "torque-aware refit (steps 1-6); the reference subject's ground truth is "
-            "its role edit (step 6b, provisional_synergies.toml)",
+            "the calibration rule from it (step 6b, provisional_synergies.toml)",
             "source": "reference subject motion (synthetic; not the paper's recordings)",
             "n_synergies": args.synergies,
             "seed": args.seed,
@@ -447,27 +433,35 @@ def main(argv: list[str] | None = None) -> None:
         print(f"wrote {out / 'reference_motion.csv'} and {out / 'torque_refit_synergies.toml'}")
     if args.rederive:  # default.toml's hash of the new reference motion: load it again
         model = Model.from_toml(out / "default.toml")
-    write_ground_truth(model, out / "torque_refit_synergies.toml", out / "provisional_synergies.toml")
-    print(f"wrote {out / 'provisional_synergies.toml'} (step 6b: the role edit of the torque-aware refit)")
-    # Steps 7–9 on the model the reference subject was designed for (the own-posture variant,
-    # the default before issue 7): the extracted set, also the calibration's start set.
-    own = Model.from_toml(out / "own_posture.toml")
-    provisional = own.with_synergies(out / "provisional_synergies.toml")
-    ex = extract_nominal(provisional, out / "extracted_synergies.toml", args.seed, args.trials, args.restarts)
-    update_hashes(out / "own_posture.toml", ("extracted_synergies.toml",))
+    ckpt = args.checkpoint
+    if ckpt is not None:
+        ckpt.mkdir(parents=True, exist_ok=True)
+    # Step 6b: the reference subject's ground truth, by the rule from the torque-aware refit.
+    truth = calibrated(
+        model.with_synergies(out / "torque_refit_synergies.toml"),
+        out / "provisional_synergies.toml",
+        "models/torque_refit_synergies.toml",
+        args.seed,
+        ckpt / "truth.ckpt" if ckpt else None,
+    )
+    # Steps 7–9: the reference subject generated from the truth and extracted, on the default model.
+    ex = extract_nominal(
+        model.with_synergies(truth), out / "extracted_synergies.toml", args.seed, args.trials, args.restarts
+    )
     r2 = {k: round(float(v.mean()), 4) for k, v in ex.analysis.r2.items()}
     print(
         f"wrote {out / 'extracted_synergies.toml'} (extracted from the reference subject: N = "
         f"{ex.analysis.n}, mean R² by N {r2})"
     )
-    # Step 10 (issue 7/8): the calibration rule turns the extracted set into the default
-    # model's nominal set (synstand.study.calibrate; docs/calibration.md).
-    start = Model.from_toml(out / "default.toml").with_synergies(out / "extracted_synergies.toml")
-    settings = rule.Settings(seed=args.seed)
-    res = rule.calibrate(start, settings, threads=2, checkpoint=args.checkpoint)
-    rule.write(out / "nominal_synergies.toml", start, res, settings, "models/extracted_synergies.toml")
+    # Step 10: the rule again, from the extracted set: the default model's nominal set.
+    calibrated(
+        model.with_synergies(out / "extracted_synergies.toml"),
+        out / "nominal_synergies.toml",
+        "models/extracted_synergies.toml",
+        args.seed,
+        ckpt / "nominal.ckpt" if ckpt else None,
+    )
     update_hashes(out / "default.toml")
-    print(f"wrote {out / 'nominal_synergies.toml'} (the calibration rule, cost {res.cost:.2f})")
     if args.rederive:
         rederive_variants(out, fit, prov, args.synergies, args.seed)
 

@@ -68,11 +68,12 @@ SYNTHETIC_NOTE = (
 )
 
 
-#: The reference subject's ground truth for the default model: the provisional synergy set that
-#: `python -m tools.calibration.nominal` derives from the reference motion (static optimisation →
-#: NMF → trapezoids → torque-aware refit → the role edit of `tools.calibration.role_edit`). The
-#: default model's own nominal set is *extracted* from trials generated with this set, so the
-#: truth never depends on the file it regenerates.
+#: The reference subject's ground truth for the default model: the set that
+#: `python -m tools.calibration.nominal` derives by the calibration rule from the torque-aware
+#: refit of the reference motion (static optimisation → NMF → trapezoids → refit → the rule; no
+#: hand edit, docs/calibration.md H33). The default model's own nominal set is calibrated from the
+#: set *extracted* from trials generated with this one, so the truth never depends on the file it
+#: regenerates.
 PROVISIONAL_SYNERGIES = MODELS_DIR / "provisional_synergies.toml"
 
 

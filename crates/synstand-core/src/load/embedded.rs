@@ -8,7 +8,7 @@ use crate::model::Model;
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../../assets/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 25] = [
+const EMBEDDED_FILES: [(&str, &str); 28] = [
     ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../assets/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../assets/reference_motion.csv")),
@@ -32,6 +32,10 @@ const EMBEDDED_FILES: [(&str, &str); 25] = [
     ("soft_face_synergies.toml", include_str!("../../assets/soft_face_synergies.toml")),
     ("srs_blind.toml", include_str!("../../assets/srs_blind.toml")),
     ("srs_blind_synergies.toml", include_str!("../../assets/srs_blind_synergies.toml")),
+    ("role_edit.toml", include_str!("../../assets/role_edit.toml")),
+    ("role_edit_synergies.toml", include_str!("../../assets/role_edit_synergies.toml")),
+    ("own_posture_synergies.toml", include_str!("../../assets/own_posture_synergies.toml")),
+    // The reference subject's extracted set: the start set of `synstand ensemble --rederive`.
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
     // Not referenced by a model file; embedded so an installed wheel has it (issue 13): the
     // reference subject's ground truth.
@@ -47,7 +51,7 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 }
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 11] = [
+pub const VARIANTS: [&str; 12] = [
     "reference_impedance",
     "paper_literal",
     "own_posture",
@@ -59,6 +63,7 @@ pub const VARIANTS: [&str; 11] = [
     "hard_switch",
     "soft_face",
     "srs_blind",
+    "role_edit",
 ];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {

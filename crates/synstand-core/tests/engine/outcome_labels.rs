@@ -222,11 +222,12 @@ fn runaway_and_non_finite_states_end_a_simulation_as_diverged() {
 
 #[test]
 fn a_body_that_leaves_backward_and_falls_forward_is_a_fall_not_diverged() {
-    // Engine 0.13's default at δ3 = −58 ms: the CoM leaves behind the heels at 1.61 s, comes back
-    // over the feet short of η, the trunk folds forward and the body falls out over the toes
-    // from 3.0 s; past the ankle's range its state runs away at 3.54 s. Its fall was decided
-    // before that (out, away and down from 3.16 s), so its label is its first exit's.
-    let mut m = Model::default();
+    // Engine 0.13's default (the `role_edit` variant) at δ3 = −58 ms: the CoM leaves behind the
+    // heels at 1.61 s, comes back over the feet short of η, the trunk folds forward and the body
+    // falls out over the toes from 3.0 s; past the ankle's range its state runs away at 3.54 s.
+    // Its fall was decided before that (out, away and down from 3.16 s), so its label is its
+    // first exit's.
+    let mut m = Model::variant("role_edit").unwrap();
     m.set_param("synergy.3.onset_shift_s", -0.058).unwrap();
     let r = simulate(&Engine::new(m), Some(10.0), false);
     assert_eq!(r.outcome.label, Label::FellBackward);
@@ -297,13 +298,19 @@ fn still_stop_ends_a_run_that_holds_still_and_nothing_else() {
         (full.outcome.label, full.outcome.strategy, full.outcome.stays_up)
     );
     assert!(full.outcome.stays_up);
+    // It ends one hold after the last of: the drive's end, the stance stage's engagement, the
+    // last step at which a joint of the (identical) full run moved faster than the bound.
     let end = still.outcome.metric("end_time_s").unwrap();
-    assert!(end >= drive_end + hold && end < drive_end + hold + 2e-3, "ended at {end} s (drive over at {drive_end} s)");
-    // From there on the full run does not move: every joint within the bound to the horizon.
     let tr = full.trajectory.unwrap();
-    let from = tr.t.iter().position(|&t| t >= end - hold).unwrap();
     let bound = m.outcome.still_speed_radps;
-    assert!((from..tr.len()).all(|i| (0..4).all(|j| tr.qd[4 * i + j].abs() <= bound)));
+    let moving = |i: usize| (0..4).any(|j| tr.qd[4 * i + j].abs() > bound);
+    let last_moving_s = (0..tr.len()).filter(|&i| tr.t[i] < end && moving(i)).map(|i| tr.t[i]).fold(f64::NEG_INFINITY, f64::max);
+    let engaged = full.outcome.metric("stance_engaged_time_s").unwrap();
+    let from = drive_end.max(engaged).max(last_moving_s);
+    assert!(end >= from + hold && end < from + hold + 2e-3, "ended at {end} s (still from {from} s, drive over at {drive_end} s)");
+    // From there on the full run does not move: every joint within the bound to the horizon.
+    let i0 = tr.t.iter().position(|&t| t >= end - hold).unwrap();
+    assert!((i0..tr.len()).all(|i| !moving(i)));
     // A push at 5 s: the run goes on past it, and still stops only once it is over.
     let mut pushed = m.clone();
     for (p, v) in [("perturbation.force_x_n", 60.0), ("perturbation.start_s", 5.0), ("perturbation.duration_s", 0.1)] {
