@@ -15,9 +15,9 @@ import synstand
 SHIFTS_S = (-0.15, -0.125, -0.10, -0.075, 0.15)
 
 
-def _depths(model: synstand.Model) -> dict[float, float]:
+def _depths(model: synstand.Model, shifts_s: tuple[float, ...] = SHIFTS_S) -> dict[float, float]:
     out = {}
-    for d3 in SHIFTS_S:
+    for d3 in shifts_s:
         o = synstand.simulate(model, onset_shifts_s={3: d3}, record=False).outcome
         out[d3] = o.metrics["max_knee_face_depth_m"]
     return out
@@ -37,12 +37,13 @@ def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
     strict=True,
     reason=(
         "known gap (issue 11 item 4, docs/calibration.md H23, H31, H32, H38): the 300 kN/m face "
-        "holds the knee within 1.11 cm on engine 0.13 (δ3 = -125 ms, impacts of up to 3.9 kN; "
-        "engine 0.12: 1.33 cm, 4.7 kN); engine 0.11's 10 kN/m "
-        "face let it sink 10.3 cm"
+        "holds the knee within 1.11 cm on engine 0.14 (δ3 = +13 ms, the deepest of a 1 ms scan "
+        "over ±200 ms; engine 0.13: 1.11 cm at -118 ms, impacts of up to 3.9 kN; engine 0.12: "
+        "1.33 cm, 4.7 kN); engine 0.11's 10 kN/m face let it sink 10.3 cm"
     ),
 )
 def test_the_default_keeps_the_knee_out_of_the_chair() -> None:
-    """Issue 11 item 4 on the default model: no knee more than 1 cm inside the chair."""
-    depths = _depths(synstand.Model.default())
+    """Issue 11 item 4 on the default model: no knee more than 1 cm inside the chair (at the
+    shifts above and at the deepest of a 1 ms δ3 scan, +13 ms)."""
+    depths = _depths(synstand.Model.default(), (*SHIFTS_S, 0.013))
     assert max(depths.values()) <= 0.01, depths

@@ -11,19 +11,20 @@ import pytest
 import synstand
 from synstand.study import fig8
 
-#: δ3 (s) → (label, strategy, stays_up): engine 0.13 (the short-range stiffness in the stance
-#: stage's internal model, its nonlinear advance; the rule's stage 1 on the chair's soft face,
-#: docs/calibration.md H34, H38: a prediction, measured after its set was found and adopted; four
-#: of the paper's five labels, −50 ms falls forward). Engine 0.12's is the srs_blind variant's,
-#: engine 0.11's the soft_face variant's, engine 0.10's the hard_switch variant's, engine 0.6's
-#: the pinned_feet variant's, engine 0.5's the per_joint_pd variant's, engine 0.4's the
-#: linear_stance variant's, engine 0.3's the yield_brake variant's.
+#: δ3 (s) → (label, strategy, stays_up): engine 0.14 (the one chain with no hand edit: truth by the
+#: calibration rule → reference subject → extraction → the rule, docs/calibration.md H33: a
+#: prediction, measured after its set was adopted; two of the paper's five labels, −50 and 0 ms,
+#: the window where the body stands lying ≈ 100 ms earlier than the paper's). Engine 0.13's is the
+#: role_edit variant's, engine 0.12's the srs_blind variant's, engine 0.11's the soft_face
+#: variant's, engine 0.10's the hard_switch variant's, engine 0.6's the pinned_feet variant's,
+#: engine 0.5's the per_joint_pd variant's, engine 0.4's the linear_stance variant's, engine
+#: 0.3's the yield_brake variant's.
 GOLDEN = {
-    -0.10: ("fell_forward", "none", False),
-    -0.05: ("fell_forward", "none", False),
-    0.0: ("stood_up", "stabilisation", True),
-    0.05: ("stood_up", "stabilisation", True),
-    0.10: ("stood_up", "stabilisation", True),
+    -0.10: ("stood_up", "momentum", False),
+    -0.05: ("stood_up", "momentum", True),
+    0.0: ("stood_up", "momentum", True),
+    0.05: ("fell_forward", "none", False),
+    0.10: ("fell_forward", "none", False),
 }
 
 
@@ -34,20 +35,22 @@ def test_default_model_fig8(model: synstand.Model, shift_s: float) -> None:
     assert (r.outcome.label, r.outcome.strategy, r.outcome.stays_up) == GOLDEN[shift_s]
 
 
-def test_minus_100_ms_never_reaches_eta_and_pinned_feet_reach_it(model: synstand.Model) -> None:
-    """The paper's −100 ms never reaches η, and the default's (engine 0.13: it falls forward
-    before, as engine 0.11's, the soft_face variant; engine 0.12, srs_blind, and engine 0.10,
-    hard_switch: unable to lift) neither; the pinned_feet variant's (engine 0.6) reaches η and
-    falls after its success (a missed claim, pinned)."""
+def test_minus_100_ms_reaches_eta_where_the_paper_never_does(model: synstand.Model) -> None:
+    """The paper's −100 ms never reaches η. The default's (engine 0.14) reaches it by momentum and
+    falls after its success, as the pinned_feet variant's (engine 0.6) does (a missed claim,
+    pinned); engine 0.13's (the role_edit variant) falls forward before it, as engine 0.11's
+    (soft_face) did."""
     eta = model.get("outcome.height_threshold_m")
-    r = synstand.simulate(model, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
+    for m in (model, synstand.Model.variant("pinned_feet")):
+        r = synstand.simulate(m, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
+        assert r.outcome.metrics["max_com_height_m"] >= eta
+        assert r.outcome.label == "stood_up" and not r.outcome.stays_up
+        assert np.isfinite(r.outcome.metrics["fall_time_s"])
+    role_edit = synstand.Model.variant("role_edit")
+    r = synstand.simulate(role_edit, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
     assert r.outcome.label != "stood_up"
     assert r.outcome.metrics["max_com_height_m"] < eta
     assert not np.isfinite(r.outcome.metrics["time_com_reaches_eta_s"])
-    pinned = synstand.Model.variant("pinned_feet")
-    r = synstand.simulate(pinned, onset_shifts_s={3: -0.10}, duration_s=10.0, record=False)
-    assert r.outcome.metrics["max_com_height_m"] >= eta
-    assert np.isfinite(r.outcome.metrics["fall_time_s"])
 
 
 def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, repo_root: Path) -> None:
@@ -60,6 +63,17 @@ def test_the_results_page_holds_the_table_of_these_runs(model: synstand.Model, r
 #: sections): variant → (a parameter that tells it from the default and its value, δ3 (s) → (label,
 #: strategy, stays_up)).
 GOLDEN_VARIANTS = {
+    # engine 0.13: the same model, its nominal set calibrated from the role-edited reference subject
+    "role_edit": (
+        ("synergy.4.amplitude", 0.23403224100100817),
+        {
+            -0.10: ("fell_forward", "none", False),
+            -0.05: ("fell_forward", "none", False),
+            0.0: ("stood_up", "stabilisation", True),
+            0.05: ("stood_up", "stabilisation", True),
+            0.10: ("stood_up", "stabilisation", True),
+        },
+    ),
     # engine 0.12: the stance stage's internal model without the short-range stiffness (H32's set)
     "srs_blind": (
         ("stance.srs_in_model", 0.0),

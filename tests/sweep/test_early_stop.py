@@ -49,11 +49,14 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
     # The first exit from the support area and its time are what the label rests on.
     exit_ = METRICS.index("exit_time_s")
     np.testing.assert_array_equal(early["metrics"][:, exit_], full["metrics"][:, exit_])
+    # Where a fall before success runs on to the horizon in full, early stop ends some of them at
+    # the unrecoverable exit (else the test proves nothing). (A fall that lands on the chair or
+    # the floor ends at that body contact in both runs: paper_fig8's +50 and +100 ms.)
     stops = np.array(STOP_REASONS)[early["stop_reason"]]
-    if (full["label"] == _core.LABEL_NAMES.index("fell_forward")).any() or (
-        full["label"] == _core.LABEL_NAMES.index("fell_backward")
-    ).any():
-        assert (stops == "unrecoverable_exit").any(), path.stem
+    full_stops = np.array(STOP_REASONS)[full["stop_reason"]]
+    fell = np.isin(full["label"], [_core.LABEL_NAMES.index(k) for k in ("fell_forward", "fell_backward")])
+    if (fell & (full_stops == "horizon")).any():
+        assert (stops[fell & (full_stops == "horizon")] == "unrecoverable_exit").any(), path.stem
 
 
 @pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 2241), ("onset_amplitude_s2_s3", 383)])

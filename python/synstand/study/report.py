@@ -190,8 +190,8 @@ def write_report(
         "Two synergy sets drive the same default model: the set **extracted** here from the "
         "trials (the paper's chain: EMG → inverse "
         "dynamics → eq. (15) → NMF → trapezoids) and the model's own **nominal** set (for the "
-        "default model: models/nominal_synergies.toml, "
-        "derived from the reference motion by `synstand.nominal`). Every number below is "
+        "default model: models/nominal_synergies.toml, the calibration rule's set from the "
+        "reference subject's extraction, `make nominal`). Every number below is "
         "computed by this run (results.json); the criterion column "
         "says how a qualitative claim was judged.",
         "",

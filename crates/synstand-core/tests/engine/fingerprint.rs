@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "475b7d6efa0e7b98dad23ac1ab680c29d02bd98f5a434e72c73b2668c90becb9";
+const PINNED: &str = "1657786071c98b0163db8dacc917d8af2171cc4940183ca7361ebb0a8779fda0";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {
