@@ -49,22 +49,23 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
     # The first exit from the support area and its time are what the label rests on.
     exit_ = METRICS.index("exit_time_s")
     np.testing.assert_array_equal(early["metrics"][:, exit_], full["metrics"][:, exit_])
-    # Where a fall before success runs on to the horizon in full, early stop ends some of them at
-    # the unrecoverable exit (else the test proves nothing). (A fall that lands on the chair or
-    # the floor ends at that body contact in both runs: paper_fig8's +50 and +100 ms.)
+    # On a grid's subset with falls, early stop ends some of them at the unrecoverable exit (else
+    # the test proves nothing). (Not required of paper_fig8's five runs: on engine 0.14 its two
+    # falls, +50 and +100 ms, land on the floor, a body contact, within the exit's hold.)
     stops = np.array(STOP_REASONS)[early["stop_reason"]]
-    full_stops = np.array(STOP_REASONS)[full["stop_reason"]]
     fell = np.isin(full["label"], [_core.LABEL_NAMES.index(k) for k in ("fell_forward", "fell_backward")])
-    if (fell & (full_stops == "horizon")).any():
-        assert (stops[fell & (full_stops == "horizon")] == "unrecoverable_exit").any(), path.stem
+    if fell.any() and len(idx) >= 100:
+        assert (stops[fell] == "unrecoverable_exit").any(), path.stem
 
 
-@pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 2241), ("onset_amplitude_s2_s3", 383)])
+@pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 2209), ("onset_amplitude_s2_s3", 31483)])
 def test_recovering_run_is_not_stopped(sweep: str, point: int) -> None:
-    """Runs that leave the support area and still stand up: on engine 0.13 the two of the 213
+    """Runs that leave the support area and still stand up: on engine 0.14 the two of the 16
     such runs in the bundled sweeps (all their points run) with the longest time from the exit to
-    success in their sweeps, 0.526 s (point 2241 of random_onsets_sobol) and 0.972 s (point
-    383 of onset_amplitude_s2_s3, the longest of all). (Engine 0.12: points 1072 of
+    success in their sweeps, 0.924 s (point 2209 of random_onsets_sobol, the longest of all) and
+    0.374 s (point 31483 of onset_amplitude_s2_s3). (Engine 0.13: points 2241 of
+    random_onsets_sobol and 383 of onset_amplitude_s2_s3, 0.526 and 0.972 s, of 213 such runs;
+    engine 0.12: points 1072 of
     random_onsets_sobol and 46640 of onset_amplitude_s2_s3, 0.457 and 0.843 s, of 601 such runs;
     engine 0.11: points 1983 of
     random_onsets_sobol and 46716 of onset_amplitude_s2_s3, 0.784 and 0.919 s, of 909 such runs;
