@@ -53,12 +53,15 @@ def test_early_stop_keeps_every_class(path: Path) -> None:
     # the test proves nothing). (Not required of paper_fig8's five runs: on engine 0.14 its two
     # falls, +50 and +100 ms, land on the floor, a body contact, within the exit's hold.)
     stops = np.array(STOP_REASONS)[early["stop_reason"]]
-    fell = np.isin(full["label"], [_core.LABEL_NAMES.index(k) for k in ("fell_forward", "fell_backward")])
+    falls = [_core.LABEL_NAMES.index(k) for k in ("fell_forward", "fell_backward")]
+    fell = np.isin(full["label"], falls)
     if fell.any() and len(idx) >= 100:
         assert (stops[fell] == "unrecoverable_exit").any(), path.stem
 
 
-@pytest.mark.parametrize(("sweep", "point"), [("random_onsets_sobol", 2209), ("onset_amplitude_s2_s3", 31483)])
+@pytest.mark.parametrize(
+    ("sweep", "point"), [("random_onsets_sobol", 2209), ("onset_amplitude_s2_s3", 31483)]
+)
 def test_recovering_run_is_not_stopped(sweep: str, point: int) -> None:
     """Runs that leave the support area and still stand up: on engine 0.14 the two of the 16
     such runs in the bundled sweeps (all their points run) with the longest time from the exit to

@@ -58,7 +58,6 @@ from sklearn.decomposition import NMF
 from synstand import _core
 from synstand.data import extract, subject
 from synstand.data.inverse import closed_loop_torque
-from synstand.data.synergy_file import read_synergy_toml, write_synergy_toml
 from synstand.model import Model
 from synstand.study import calibrate as rule
 from tools.calibration.reference_design import DesignTargets, ReferenceDesign

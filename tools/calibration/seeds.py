@@ -21,9 +21,10 @@ from tools.calibration.nominal import extract_nominal
 def run_seed(models_dir: Path, out: Path, seed: int, threads: int = 2) -> ensemble.MemberResult:
     """One seed: extract → calibrate → pattern and boundaries on the default model."""
     extracted = out / f"seed_{seed}_extracted.toml"
-    if not extracted.exists():
-        own = Model.from_toml(models_dir / "own_posture.toml")
-        extract_nominal(own.with_synergies(models_dir / "provisional_synergies.toml"), extracted, seed)
+    if not extracted.exists():  # steps 7–9 of `make nominal`, on the default model, at this seed
+        default = Model.from_toml(models_dir / "default.toml")
+        truth = default.with_synergies(models_dir / "provisional_synergies.toml")
+        extract_nominal(truth, extracted, seed, ground_truth="models/provisional_synergies.toml")
     start = Model.from_toml(models_dir / "default.toml").with_synergies(extracted)
     settings = rule.Settings(seed=seed)
     res = rule.calibrate(start, settings, threads=threads, checkpoint=out / f"seed_{seed}.ckpt")
