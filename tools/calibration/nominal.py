@@ -1,4 +1,4 @@
-# Over 400 lines: the whole calibration chain (steps 1–9) of a design-time tool.
+# Over 400 lines: the whole calibration chain (steps 1–10) of a design-time tool.
 """Derive the default model's reference motion and nominal synergy set, reproducibly: one chain.
 
 `python -m tools.calibration.nominal --out models` from the repository root (or `make nominal`)
@@ -20,8 +20,8 @@ one rule, no hand edit; docs/model.md §5, docs/calibration.md H33):
    miss them by up to ±25 N·m, docs/model.md) — what remains is left to feedback
    (`models/torque_refit_synergies.toml`);
 6b. the reference subject's ground truth: the calibration rule (`synstand.study.calibrate`,
-   docs/calibration.md) on the default model, started from the refit
-   (`models/provisional_synergies.toml`). No hand edit: the role edit of engines ≤ 0.13 is retired
+   docs/calibration.md) on the default model, started from the refit →
+   `models/provisional_synergies.toml`. No hand edit: the role edit of engines ≤ 0.13 is retired
    (H33), and the roles are what the rule finds;
 7. the reference subject (`synstand.data.subject.generate`, 17 trials, the seed) is generated from
    that truth on the default model, in a temporary folder;
