@@ -337,11 +337,13 @@ def update_hashes(model_toml: Path, names=("nominal_synergies.toml", "reference_
     model_toml.write_text(text)
 
 
-def calibrated(start: Model, path: Path, start_name: str, seed: int, checkpoint: Path | None) -> Path:
+def calibrated(
+    start: Model, path: Path, start_name: str, seed: int, checkpoint: Path | None, threads: int = 2
+) -> Path:
     """Steps 6b and 10: the calibration rule (default settings, `seed`) from `start`'s synergies,
     written to `path`; `checkpoint` is the search's state (resumed when it exists)."""
     settings = rule.Settings(seed=seed)
-    res = rule.calibrate(start, settings, threads=2, checkpoint=checkpoint)
+    res = rule.calibrate(start, settings, threads=threads, checkpoint=checkpoint)
     rule.write(path, start, res, settings, start_name)
     print(f"wrote {path} (the calibration rule from {start_name}, cost {res.cost:.2f})")
     return path
@@ -353,7 +355,6 @@ def extract_nominal(
     seed: int = 0,
     n_trials: int = 17,
     restarts: int = 10,
-    ground_truth: str = "models/provisional_synergies.toml (tools.calibration.nominal step 6b)",
 ):
     """Steps 7–9: the reference subject from the provisional set → extraction → role numbering →
     the synergy file at `path`. Returns the extraction (`extract.TrialsExtraction`)."""
@@ -377,7 +378,7 @@ def extract_nominal(
             extra_provenance={
                 "generator": "tools.calibration.nominal steps 7-9: synstand extract of the "
                 "reference subject (the start set of step 10, the calibration rule)",
-                "ground_truth": ground_truth,
+                "ground_truth": "models/provisional_synergies.toml (tools.calibration.nominal step 6b)",
                 "subject": {"n_trials": n_trials, "seed": seed, "nmf_restarts": restarts},
                 "numbering": numbering,
                 "refit": "none (the extracted set as extracted)",

@@ -13,25 +13,27 @@ import json
 from pathlib import Path
 
 from synstand.model import Model
-from synstand.study import calibrate as rule
 from synstand.study import ensemble
-from tools.calibration.nominal import extract_nominal
+from tools.calibration.nominal import calibrated, extract_nominal
 
 
 def run_seed(models_dir: Path, out: Path, seed: int, threads: int = 2) -> ensemble.MemberResult:
     """One seed: extract → calibrate → pattern and boundaries on the default model."""
+    default = Model.from_toml(models_dir / "default.toml")
     extracted = out / f"seed_{seed}_extracted.toml"
     if not extracted.exists():  # steps 7–9 of `make nominal`, on the default model, at this seed
-        default = Model.from_toml(models_dir / "default.toml")
-        truth = default.with_synergies(models_dir / "provisional_synergies.toml")
-        extract_nominal(truth, extracted, seed, ground_truth="models/provisional_synergies.toml")
-    start = Model.from_toml(models_dir / "default.toml").with_synergies(extracted)
-    settings = rule.Settings(seed=seed)
-    res = rule.calibrate(start, settings, threads=threads, checkpoint=out / f"seed_{seed}.ckpt")
-    nominal = out / f"seed_{seed}_nominal.toml"
-    rule.write(nominal, start, res, settings, extracted.name)
-    calibrated = Model.from_toml(models_dir / "default.toml").with_synergies(nominal)
-    return ensemble.evaluate(calibrated, name=f"subject seed {seed}", synergies="re-derived")
+        extract_nominal(default.with_synergies(models_dir / "provisional_synergies.toml"), extracted, seed)
+    nominal = calibrated(  # step 10
+        default.with_synergies(extracted),
+        out / f"seed_{seed}_nominal.toml",
+        extracted.name,
+        seed,
+        out / f"seed_{seed}.ckpt",
+        threads,
+    )
+    return ensemble.evaluate(
+        default.with_synergies(nominal), name=f"subject seed {seed}", synergies="re-derived"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
