@@ -156,3 +156,20 @@ def test_calibrate_passes_feasible_restarts_to_the_rule(tmp_path, monkeypatch) -
     assert seen["settings"].feasible_restarts == 9 and out.exists()
     r = CliRunner().invoke(main, ["calibrate", "--feasible-restarts", "101", "--out", str(out)])
     assert r.exit_code == 2 and "--feasible-restarts" in r.output
+
+
+def test_subject_generate_closed_loop_trials(tmp_path):
+    out = tmp_path / "sim"
+    r = CliRunner().invoke(
+        main,
+        ["subject", "generate", "--trials", "2", "--seed", "1", "--motion", "simulated", "--out", str(out)],
+    )
+    assert r.exit_code == 0, r.output
+    assert "closed-loop trials:" in r.output and "stood and stayed up" in r.output
+    assert "all trials are built on it" not in r.output  # the reference motion's table is not theirs
+    assert len(list(out.glob("trial_*.c3d"))) == 2
+    assert 'motion = "simulated"' in (out / "ground_truth_synergies.toml").read_text()
+    bad = CliRunner().invoke(
+        main, ["subject", "generate", "--motion", "replayed", "--out", str(tmp_path / "x")]
+    )
+    assert bad.exit_code == 2 and "'replayed' is not one of 'reference', 'simulated'" in bad.output

@@ -355,12 +355,18 @@ def extract_nominal(
     seed: int = 0,
     n_trials: int = 17,
     restarts: int = 10,
+    motion: str = "reference",
+    n_synergies: int | None = None,
 ):
     """Steps 7–9: the reference subject from the provisional set → extraction → role numbering →
-    the synergy file at `path`. Returns the extraction (`extract.TrialsExtraction`)."""
+    the synergy file at `path`. Returns the extraction (`extract.TrialsExtraction`). `motion`:
+    the subject's trials (`subject.generate`); `n_synergies`: N fixed instead of chosen (a
+    diagnostic, docs/calibration.md H39)."""
     with tempfile.TemporaryDirectory() as tmp:
-        s = subject.generate(tmp, n_trials=n_trials, seed=seed, model=model_provisional)
-        ex = extract.from_trials(s["trials"], model=model_provisional, restarts=restarts, seed=seed)
+        s = subject.generate(tmp, n_trials=n_trials, seed=seed, model=model_provisional, motion=motion)
+        ex = extract.from_trials(
+            s["trials"], model=model_provisional, restarts=restarts, seed=seed, n=n_synergies
+        )
         a = ex.analysis
         numbering = "activation order (N ≠ 4)"
         if a.n == len(TEMPLATE_SYNERGIES):
@@ -379,7 +385,13 @@ def extract_nominal(
                 "generator": "tools.calibration.nominal steps 7-9: synstand extract of the "
                 "reference subject (the start set of step 10, the calibration rule)",
                 "ground_truth": "models/provisional_synergies.toml (tools.calibration.nominal step 6b)",
-                "subject": {"n_trials": n_trials, "seed": seed, "nmf_restarts": restarts},
+                "subject": {
+                    "n_trials": n_trials,
+                    "seed": seed,
+                    "nmf_restarts": restarts,
+                    "motion": motion,
+                    "n_synergies": "chosen" if n_synergies is None else n_synergies,
+                },
                 "numbering": numbering,
                 "refit": "none (the extracted set as extracted)",
                 "command": "python -m tools.calibration.nominal --out models",

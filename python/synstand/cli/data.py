@@ -70,6 +70,14 @@ def subject_group() -> None:
     is_flag=True,
     help="EMG from the synergy drive itself, not its projection onto the motion's torques",
 )
+@click.option(
+    "--motion",
+    type=click.Choice(subject.MOTIONS),
+    default="reference",
+    show_default=True,
+    help="the trials' motion: the model's reference motion re-timed and bent, or the model's own "
+    "closed-loop runs with the trial variability (draws that do not stand are redrawn)",
+)
 @FORCE_OPTION
 def generate_cmd(
     n_trials: int,
@@ -78,6 +86,7 @@ def generate_cmd(
     model_path: str | None,
     syn_path: str | None,
     no_torque_consistency: bool,
+    motion: str,
     force: bool,
 ) -> None:
     """Write TRIALS synthetic trials (C3D: markers 200 Hz, seat and feet plates, EMG 1 kHz) + ground truth."""
@@ -97,6 +106,7 @@ def generate_cmd(
             seed=seed,
             model=model,
             torque_consistent=not no_torque_consistency,
+            motion=motion,
             progress=lambda d, t: prog.update(task, completed=d),
         )
     con = Console()
@@ -109,15 +119,23 @@ def generate_cmd(
         f"seat-off {min(so):.3f} … {max(so):.3f} s (trial time); ground truth: "
         f"{s['W'].shape[1]} synergies of model '{model.name}'"
     )
-    t = Table(
-        title="the model's reference motion (all trials are built on it) vs docs/model.md's literature ranges"
-    )
-    for c in ("quantity", "value", "range", ""):
-        t.add_column(c)
-    for k, v in subject.shape_report(model).items():
-        lo, hi = subject.SHAPE_RANGES[k]
-        t.add_row(k, f"{v:.3g}", f"{lo:g} … {hi:g}", "ok" if lo <= v <= hi else "[yellow]outside[/yellow]")
-    con.print(t)
+    if motion == "simulated":
+        con.print(
+            f"closed-loop trials: {sum(s['attempts'])} runs drawn for {n_trials} that stood and stayed up"
+        )
+    if motion == "reference":
+        t = Table(
+            title="the model's reference motion (all trials are built on it) vs docs/model.md's "
+            "literature ranges"
+        )
+        for c in ("quantity", "value", "range", ""):
+            t.add_column(c)
+        for k, v in subject.shape_report(model).items():
+            lo, hi = subject.SHAPE_RANGES[k]
+            t.add_row(
+                k, f"{v:.3g}", f"{lo:g} … {hi:g}", "ok" if lo <= v <= hi else "[yellow]outside[/yellow]"
+            )
+        con.print(t)
     con.print(f"[yellow]{SYNTHETIC_WARNING}[/yellow]", soft_wrap=True)
 
 

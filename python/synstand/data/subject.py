@@ -265,6 +265,107 @@ def mvc_envelope(seed: int = 12345, seconds: float = 5.0) -> float:
     return float(np.mean(env[500:-500]))
 
 
+#: `generate`'s trial motions: the model's reference motion re-timed and bent, or the model's own
+#: closed-loop runs (docs/calibration.md H39).
+MOTIONS = ("reference", "simulated")
+#: Closed-loop trials: draws of (α, δ) tried per trial before the subject is declared unable to stand.
+MAX_ATTEMPTS = 20
+#: Closed-loop trials end this long after the movement ends (quiet standing), as the reference's.
+STANDING_TAIL_S = 0.6
+
+
+def _reference_trial(rng, var, n_syn, t_ref, cs_ref, t_so_ref, mv0, mv1):
+    """One trial on the reference motion: (τ, q, q̇, q̈, t_ref(τ), speed, pad, lean, α, δ)."""
+    per = int(ANALOG_RATE_HZ / MARKER_RATE_HZ)
+    speed = float(
+        np.clip(1.0 + var.speed_sd * rng.standard_normal(), 1 - 3 * var.speed_sd, 1 + 3 * var.speed_sd)
+    )
+    pad = float(rng.uniform(0.5, 0.8))
+    lean = float(var.lean_sd * rng.standard_normal())
+    alpha = 1.0 + var.amplitude_sd * rng.standard_normal(n_syn)
+    delta = var.onset_sd_s * rng.standard_normal(n_syn)
+    # Trial time τ (starts at 0, seated) → reference time: t_ref = t_so_ref + (τ − τ_so)·speed.
+    tau_so = pad + t_so_ref / speed
+    duration = tau_so + max((mv1 - t_so_ref) / speed + 0.6, 1.6)
+    n_frames = int(np.ceil(duration * MARKER_RATE_HZ))
+    tau = np.arange(n_frames * per) / ANALOG_RATE_HZ
+    tr = t_so_ref + (tau - tau_so) * speed
+    trc = np.clip(tr, t_ref[0], t_ref[-1])
+    inside = (tr > t_ref[0]) & (tr < t_ref[-1])
+    q = cs_ref(trc)
+    qd = np.where(inside[:, None], cs_ref(trc, 1) * speed, 0.0)
+    qdd = np.where(inside[:, None], cs_ref(trc, 2) * speed**2, 0.0)
+    # Extra flexion hump over the movement span (smooth, zero velocity at both ends).
+    u = np.clip((tr - mv0) / (mv1 - mv0), 0.0, 1.0)
+    hump = np.sin(np.pi * u) ** 2
+    dh = 2 * np.sin(np.pi * u) * np.cos(np.pi * u) * np.pi / (mv1 - mv0) * speed * ((u > 0) & (u < 1))
+    ddh = 2 * np.pi**2 * np.cos(2 * np.pi * u) / (mv1 - mv0) ** 2 * speed**2 * ((u > 0) & (u < 1))
+    shape = np.array([0.0, 0.0, 1.0, 0.5]) * lean
+    return (
+        tau,
+        q + hump[:, None] * shape,
+        qd + dh[:, None] * shape,
+        qdd + ddh[:, None] * shape,
+        tr,
+        speed,
+        pad,
+        lean,
+        alpha,
+        delta,
+    )
+
+
+def _simulated_trial(model: Model, rng, var, n_syn: int):
+    """One trial that is the model's own closed-loop run with per-trial α_j ~ 1 + N(0, amplitude_sd)
+    and δ_j ~ N(0, onset_sd_s) on top of its set's own scales and shifts: (τ, q, q̇, q̈, t_sim(τ), c,
+    α, δ, attempts). A draw that does not stand and stay up (the model's 10 s horizon) is redrawn,
+    as a lab repeats a failed trial; the trial ends `STANDING_TAIL_S` after the movement ends."""
+    syn = model.synergies()
+    shift0 = np.array([float(s["onset_shift_s"]) for s in syn])
+    scale0 = np.array([float(s["amplitude_scale"]) for s in syn])
+    per = int(ANALOG_RATE_HZ / MARKER_RATE_HZ)
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        alpha = 1.0 + var.amplitude_sd * rng.standard_normal(n_syn)
+        delta = var.onset_sd_s * rng.standard_normal(n_syn)
+        # the core's run (the data layer sits below synstand.simulate): the model's own horizon
+        traj, outcome = _core.simulate(
+            model.core,
+            [float(x) for x in shift0 + delta],
+            [float(x) for x in scale0 * alpha],
+            model.get("simulation.duration_s"),
+            True,
+        )
+        if outcome["label"] == "stood_up" and outcome["stays_up"]:
+            break
+    else:
+        raise ValueError(
+            f"motion = 'simulated': model '{model.name}' did not stand and stay up in {MAX_ATTEMPTS} "
+            f"draws of its synergies' variability (amplitude_sd {var.amplitude_sd}, onset_sd_s "
+            f"{var.onset_sd_s}); only a model that stands can be a subject"
+        )
+    assert traj is not None  # recorded: the last argument of _core.simulate
+    t = np.asarray(traj["t"])
+    if abs(float(t[1] - t[0]) - 1.0 / ANALOG_RATE_HZ) > 1e-12:
+        raise ValueError(
+            f"motion = 'simulated': the model records every {t[1] - t[0]} s; trials need "
+            f"{1.0 / ANALOG_RATE_HZ} s (simulation.dt_s)"
+        )
+    qd = np.asarray(traj["qd"])
+    _, t_end = _movement_span(t, qd)
+    n = min(int(np.ceil((t_end + STANDING_TAIL_S) * MARKER_RATE_HZ)) * per, len(t) // per * per)
+    return (
+        t[:n] - t[0],
+        np.asarray(traj["q"])[:n],
+        qd[:n],
+        np.asarray(traj["qdd"])[:n],
+        t[:n],
+        np.asarray(traj["synergy_activation"])[:n].T,
+        alpha,
+        delta,
+        attempt,
+    )
+
+
 def generate(
     out: str | Path,
     n_trials: int = 17,
@@ -275,11 +376,20 @@ def generate(
     torque_consistent: bool = True,
     closed_loop: bool = True,
     progress: Any | None = None,
+    motion: str = "reference",
 ) -> dict[str, Any]:
     """Write `n_trials` synthetic trials (C3D), the mapping and the ground truth into `out`.
 
-    Returns a summary dict (paths, seat-off times, the true W). See the module doc."""
+    Returns a summary dict (paths, seat-off times, the true W; for `motion="simulated"` the
+    attempts per trial). See the module doc."""
+    if motion not in MOTIONS:
+        raise ValueError(f"motion = {motion!r}: expected one of {', '.join(MOTIONS)}")
     model = Model.default() if model is None else model
+    if motion == "simulated" and synergies is not None:
+        raise ValueError(
+            "synergies: with motion = 'simulated' the trials are the model's own closed-loop runs, so "
+            "the ground truth is the model's synergy set; pass a model carrying the set instead"
+        )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
@@ -314,39 +424,22 @@ def generate(
         "muscles": np.array(MUSCLE_NAMES),
         "seed": seed,
         "t_seat_off_reference_s": t_so_ref,
+        "motion": motion,
     }
-    summary: dict[str, Any] = {"trials": [], "seat_off_s": [], "W": w_true}
+    summary: dict[str, Any] = {"trials": [], "seat_off_s": [], "W": w_true, "attempts": []}
     for k in range(n_trials):
-        speed = float(
-            np.clip(1.0 + var.speed_sd * rng.standard_normal(), 1 - 3 * var.speed_sd, 1 + 3 * var.speed_sd)
-        )
-        pad = float(rng.uniform(0.5, 0.8))
-        lean = float(var.lean_sd * rng.standard_normal())
-        alpha = 1.0 + var.amplitude_sd * rng.standard_normal(len(pats))
-        delta = var.onset_sd_s * rng.standard_normal(len(pats))
-        # Trial time τ (starts at 0, seated) → reference time: t_ref = t_so_ref + (τ − τ_so)·speed.
-        tau_so = pad + t_so_ref / speed
-        duration = tau_so + max((mv1 - t_so_ref) / speed + 0.6, 1.6)
-        n_frames = int(np.ceil(duration * MARKER_RATE_HZ))
-        tau = np.arange(n_frames * per) / ANALOG_RATE_HZ
-        tr = t_so_ref + (tau - tau_so) * speed
-        trc = np.clip(tr, t_ref[0], t_ref[-1])
-        inside = (tr > t_ref[0]) & (tr < t_ref[-1])
-        q = cs_ref(trc)
-        qd = np.where(inside[:, None], cs_ref(trc, 1) * speed, 0.0)
-        qdd = np.where(inside[:, None], cs_ref(trc, 2) * speed**2, 0.0)
-        # Extra flexion hump over the movement span (smooth, zero velocity at both ends).
-        u = np.clip((tr - mv0) / (mv1 - mv0), 0.0, 1.0)
-        hump = np.sin(np.pi * u) ** 2
-        dh = 2 * np.sin(np.pi * u) * np.cos(np.pi * u) * np.pi / (mv1 - mv0) * speed * ((u > 0) & (u < 1))
-        ddh = 2 * np.pi**2 * np.cos(2 * np.pi * u) / (mv1 - mv0) ** 2 * speed**2 * ((u > 0) & (u < 1))
-        shape = np.array([0.0, 0.0, 1.0, 0.5]) * lean
-        q = q + hump[:, None] * shape
-        qd = qd + dh[:, None] * shape
-        qdd = qdd + ddh[:, None] * shape
-        idd = model.inverse_dynamics(q, qd, qdd)
+        if motion == "simulated":
+            tau, q, qd, qdd, tr, c, alpha, delta, attempts = _simulated_trial(model, rng, var, len(pats))
+            speed, pad, lean = 1.0, 0.0, 0.0
+            summary["attempts"].append(attempts)
+            idd = model.inverse_dynamics(q, qd, qdd)
+        else:
+            tau, q, qd, qdd, tr, speed, pad, lean, alpha, delta = _reference_trial(
+                rng, var, len(pats), t_ref, cs_ref, t_so_ref, mv0, mv1
+            )
+            idd = model.inverse_dynamics(q, qd, qdd)
+            c = np.stack([alpha[j] * fns[j](tr - delta[j]) for j in range(len(pats))])
         # Ground-truth activations.
-        c = np.stack([alpha[j] * fns[j](tr - delta[j]) for j in range(len(pats))])
         m_syn = np.clip(w_true @ c, 0.0, 1.0)
         if torque_consistent:
             extra = inverse.closed_loop_torque(model, tau, q, qd) if closed_loop else None
@@ -410,6 +503,8 @@ def generate(
         truth[f"{name}/alpha"] = alpha
         truth[f"{name}/delta_s"] = delta
         truth[f"{name}/lean_rad"] = lean
+        if motion == "simulated":
+            truth[f"{name}/attempts"] = summary["attempts"][-1]
         summary["trials"].append(out / f"{name}.c3d")
         summary["seat_off_s"].append(truth[f"{name}/seat_off_s"])
         if progress is not None:
@@ -426,6 +521,7 @@ def generate(
             "n_trials": n_trials,
             "torque_consistent": torque_consistent,
             "closed_loop": closed_loop,
+            "motion": motion,
             "model": model.name,
             "model_sources": {f: h for f, h in model.sources},
             "variability": {k: float(v) for k, v in var.__dict__.items()},
