@@ -59,6 +59,10 @@ COMMANDS = {
         "synstand.cli.calibrate",
         "Derive the nominal synergies of the closed-loop model by the calibration rule.",
     ),
+    "motor-noise": (
+        "synstand.cli.motor_noise",
+        "Count the outcomes of the nominal rise under the subject's own trial-to-trial variability.",
+    ),
     "ensemble": (
         "synstand.cli.ensemble",
         "The paper's Fig. 8 pattern and the δ3 boundaries (bisection to 0.5 ms) of each ensemble "
