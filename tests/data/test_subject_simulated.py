@@ -65,3 +65,17 @@ def test_simulated_motion_refuses_a_separate_truth_and_unknown_motions(tmp_path,
         subject.generate(tmp_path, n_trials=1, model=truth, synergies=(w, pats), motion="simulated")
     with pytest.raises(ValueError, match="motion = 'replayed'"):
         subject.generate(tmp_path, n_trials=1, model=truth, motion="replayed")
+
+
+def test_closed_loop_emg_follows_the_runs_own_activations(tmp_path, truth):
+    """Without the torque projection the true activations are the run's muscle activations (the
+    drive faded into the stance tone after success), not the drive."""
+    subject.generate(tmp_path, n_trials=1, seed=2, model=truth, motion="simulated", torque_consistent=False)
+    gt = np.load(tmp_path / "ground_truth.npz")
+    r = simulate(
+        truth, onset_shifts_s=list(gt["trial_01/delta_s"]), amplitude_scales=list(gt["trial_01/alpha"])
+    )
+    n = len(gt["trial_01/t_s"])
+    np.testing.assert_array_equal(gt["trial_01/m_true"], r.trajectory.activation[:n].T.astype(np.float32))
+    # after success the hand-over moves the muscles off the drive
+    assert np.abs(gt["trial_01/m_true"] - gt["trial_01/m_syn"]).max() > 0.01

@@ -28,6 +28,12 @@ Each trial (`generate`):
   eq. (15) projection of the drive onto the motion's joint torques (the nearest activations, all muscles
   weighted 1, that produce the torques the motion needs less what the model's closed loop adds
   along it, `inverse.closed_loop_torque`, unless `closed_loop=False`); else the drive itself.
+- **Closed-loop trials** (`motion="simulated"`, docs/calibration.md H39): instead of the
+  reference motion, each trial is the model's own closed-loop run to its horizon with the
+  trial's α_ij and δ_ij on its set's scales and shifts (no speed, lean or pad draw; trial time =
+  simulation time), redrawn until it stands and stays up (at most `MAX_ATTEMPTS` draws), cut
+  `STANDING_TAIL_S` after the movement ends. q, q̇, q̈ are the run's; the muscles' activations
+  are the run's (the drive until success, then faded into the stance tone), projected as above.
 - **EMG** at 1 kHz for the 11 surface muscles (IL is deep: not recorded): gain_i · (m_i(t) · n(t) +
   `baseline_noise` · n_b(t)) with n a unit-RMS 30–250 Hz band-limited Gaussian carrier, n_b white,
   gain_i ∈ [0.2, 1.0] mV; with probability `artefact_prob` per channel a motion artefact (two
@@ -318,8 +324,9 @@ def _reference_trial(rng, var, n_syn, t_ref, cs_ref, t_so_ref, mv0, mv1):
 def _simulated_trial(model: Model, rng, var, n_syn: int):
     """One trial that is the model's own closed-loop run with per-trial α_j ~ 1 + N(0, amplitude_sd)
     and δ_j ~ N(0, onset_sd_s) on top of its set's own scales and shifts: (τ, q, q̇, q̈, t_sim(τ), c,
-    α, δ, attempts). A draw that does not stand and stay up (the model's 10 s horizon) is redrawn,
-    as a lab repeats a failed trial; the trial ends `STANDING_TAIL_S` after the movement ends."""
+    activations, α, δ, attempts). A draw that does not stand and stay up (the model's 10 s horizon) is redrawn,
+    as a lab repeats a failed trial; the trial ends `STANDING_TAIL_S` after the movement ends.
+    Also returns the run's muscle activations (12, T)."""
     syn = model.synergies()
     shift0 = np.array([float(s["onset_shift_s"]) for s in syn])
     scale0 = np.array([float(s["amplitude_scale"]) for s in syn])
@@ -360,6 +367,7 @@ def _simulated_trial(model: Model, rng, var, n_syn: int):
         np.asarray(traj["qdd"])[:n],
         t[:n],
         np.asarray(traj["synergy_activation"])[:n].T,
+        np.asarray(traj["activation"])[:n].T,
         alpha,
         delta,
         attempt,
@@ -429,7 +437,7 @@ def generate(
     summary: dict[str, Any] = {"trials": [], "seat_off_s": [], "W": w_true, "attempts": []}
     for k in range(n_trials):
         if motion == "simulated":
-            tau, q, qd, qdd, tr, c, alpha, delta, attempts = _simulated_trial(model, rng, var, len(pats))
+            tau, q, qd, qdd, tr, c, act, alpha, delta, attempts = _simulated_trial(model, rng, var, len(pats))
             speed, pad, lean = 1.0, 0.0, 0.0
             summary["attempts"].append(attempts)
             idd = model.inverse_dynamics(q, qd, qdd)
@@ -439,16 +447,19 @@ def generate(
             )
             idd = model.inverse_dynamics(q, qd, qdd)
             c = np.stack([alpha[j] * fns[j](tr - delta[j]) for j in range(len(pats))])
-        # Ground-truth activations.
+        # Ground-truth activations: the synergy drive; the muscles' own are the drive, or in a
+        # closed-loop trial the run's activations (after success the hand-over fades the drive
+        # into the stance tone).
         m_syn = np.clip(w_true @ c, 0.0, 1.0)
+        m_muscles = act if motion == "simulated" else m_syn
         if torque_consistent:
             extra = inverse.closed_loop_torque(model, tau, q, qd) if closed_loop else None
             sol = inverse.solve_activations(
-                model, q, qd, qdd, m_syn.T, measured=np.ones(12, bool), extra_torque=extra
+                model, q, qd, qdd, m_muscles.T, measured=np.ones(12, bool), extra_torque=extra
             )
             m_true = sol.activation.T
         else:
-            m_true = m_syn
+            m_true = m_muscles
         # Markers (200 Hz) in the lab frame.
         jp = model.joint_positions(q[::per])
         ank, kne, hip, lum, top = (jp[:, i] for i in range(5))
