@@ -324,9 +324,9 @@ def _reference_trial(rng, var, n_syn, t_ref, cs_ref, t_so_ref, mv0, mv1):
 def _simulated_trial(model: Model, rng, var, n_syn: int):
     """One trial that is the model's own closed-loop run with per-trial α_j ~ 1 + N(0, amplitude_sd)
     and δ_j ~ N(0, onset_sd_s) on top of its set's own scales and shifts: (τ, q, q̇, q̈, t_sim(τ), c,
-    activations, α, δ, attempts). A draw that does not stand and stay up (the model's 10 s horizon) is redrawn,
-    as a lab repeats a failed trial; the trial ends `STANDING_TAIL_S` after the movement ends.
-    Also returns the run's muscle activations (12, T)."""
+    the run's muscle activations (12, T), α, δ, attempts). A draw that does not stand and stay up
+    to the model's horizon is redrawn, as a lab repeats a failed trial; the trial ends
+    `STANDING_TAIL_S` after the movement ends."""
     syn = model.synergies()
     shift0 = np.array([float(s["onset_shift_s"]) for s in syn])
     scale0 = np.array([float(s["amplitude_scale"]) for s in syn])
