@@ -247,8 +247,18 @@ def test_recordings_written(out):
 
 
 def test_given_trials_folder(out, tmp_path):
-    rep = reproduce.run(tmp_path / "own", trials_dir=out / "trials", quick=True, record=False)
+    rep = reproduce.run(
+        tmp_path / "own", trials_dir=out / "trials", quick=True, record=False, motor_noise_draws=6
+    )
     assert rep.summary["trials_source"].startswith("5 C3D trials from")
+    # motor noise, asked for with --quick: both sets, three modes, every draw counted once
+    noise = rep.summary["motor_noise"]
+    assert set(noise) == {"nominal", "extracted"}
+    for rows in noise.values():
+        assert [r["mode"] for r in rows] == ["amplitude and onset", "amplitude only", "onset only"]
+        assert all(sum(r["counts"].values()) == 6 for r in rows)
+    assert "## Motor noise" in (tmp_path / "own" / "report.md").read_text()
+    assert json.loads((out / "results.json").read_text())["motor_noise"] == {}  # off by default with --quick
     assert rep.summary["synthetic"]  # the reference subject's files say so in their metadata
     assert (tmp_path / "own" / "report.md").is_file() and not (tmp_path / "own" / "trials").exists()
     # Same trials, same seed: the same extraction as the run that generated them.

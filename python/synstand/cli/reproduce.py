@@ -56,6 +56,13 @@ from synstand.study.metrics import SYNTHETIC_NOTE
     help="Fig. 8 and its δ3 boundaries over issue 8's ensemble (default: on, off with --quick; "
     "≈ 1–2 min on 2 cores)",
 )
+@click.option(
+    "--motor-noise-draws",
+    type=click.IntRange(0, 1_000_000),
+    default=None,
+    help="runs per mode of both sets under the subject's own trial variability (default: 200, "
+    "0 with --quick; 0 = off; ≈ 20 s per set on 2 cores)",
+)
 @FORCE_OPTION
 def reproduce_cmd(
     trials_dir: Path | None,
@@ -65,6 +72,7 @@ def reproduce_cmd(
     model_path: Path | None,
     no_record: bool,
     with_ensemble: bool | None,
+    motor_noise_draws: int | None,
     force: bool,
 ) -> None:
     """Trials → extraction → simulations → Figure 8 sweep → figures, report.md with the paper's
@@ -83,6 +91,7 @@ def reproduce_cmd(
             model_path=model_path,
             progress=cb,
             with_ensemble=with_ensemble,
+            motor_noise_draws=motor_noise_draws,
         )
     t = Table(title="the paper's claims (docs/model.md §9), recomputed by this run", show_lines=True)
     for c in ("claim", "paper", "extracted synergies", "holds", "nominal synergies", "holds"):

@@ -164,6 +164,32 @@ def _boundaries_markdown(summary: Mapping[str, Any], figs: Mapping[str, Path]) -
     return lines
 
 
+def _motor_noise_markdown(summary: Mapping[str, Any]) -> list[str]:
+    """Both sets under the subject's own trial variability (`study/motor_noise.py`)."""
+    noise = summary.get("motor_noise") or {}
+    if not noise:
+        return []
+    lines = [
+        "## Motor noise: the rise under the subject's own trial variability",
+        "",
+        "Each set run with the reference subject's per-trial draws (each synergy's amplitude ×(1 + "
+        "N(0, 0.08)), its onset + N(0, 15 ms); seed 0), in three modes (`synstand motor-noise`): "
+        "how many runs stand up and stay up to the horizon.",
+        "",
+        "| set | mode | stand and stay up | outcome classes (runs) |",
+        "|---|---|---|---|",
+    ]
+    for key, rows in noise.items():
+        for r in rows:
+            share = 100 * r["stand_and_stay_up"] / r["n_draws"]
+            classes = "; ".join(f"{k} {v}" for k, v in r["counts"].items())
+            lines.append(
+                f"| {key} | {r['mode']} | {r['stand_and_stay_up']} / {r['n_draws']} ({share:.0f} %) | {classes} |"
+            )
+    lines.append("")
+    return lines
+
+
 def write_report(
     path: Path, summary: Mapping[str, Any], rows: Sequence[Mapping[str, Any]], figs: Mapping[str, Path]
 ) -> Path:
@@ -266,6 +292,7 @@ def write_report(
             fig(f"fig8_{key}", f"Fig. 8 {key}"),
         ]
     lines += _boundaries_markdown(summary, figs)
+    lines += _motor_noise_markdown(summary)
     if DIAGNOSTIC_SET in summary["sets"]:
         d = summary["sets"][DIAGNOSTIC_SET]
         cells = _fig8_cells(d, summary["height_threshold_m"])

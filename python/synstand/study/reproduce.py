@@ -48,7 +48,7 @@ from synstand.data.synergy_file import PROVENANCE_DISTRIBUTIONS, read_synergy_to
 from synstand.extras import require
 from synstand.model import Model
 from synstand.simulate import Result, Trajectory, simulate
-from synstand.study import boundaries, ensemble
+from synstand.study import boundaries, ensemble, motor_noise
 from synstand.study.claims import claims
 from synstand.study.metrics import (
     D3_S,
@@ -211,11 +211,14 @@ def run(
     model_path: str | Path | None = None,
     progress: Progress | None = None,
     with_ensemble: bool | None = None,
+    motor_noise_draws: int | None = None,
 ) -> Reproduction:
     """The whole study into `out` (see the module doc). `quick`: 5 trials, 2 NMF restarts, N ≤ 6,
     recordings at 10 ms (for tests); else 17 trials, 10 restarts, N = 1 … 8, every 1 ms frame.
     `with_ensemble` (default: not `quick`): Fig. 8 and its boundaries over issue 8's ensemble with
-    the nominal set (`study/ensemble.py`, ≈ 1–2 min on 2 cores)."""
+    the nominal set (`study/ensemble.py`, ≈ 1–2 min on 2 cores). `motor_noise_draws` (default:
+    0 when `quick`, else `motor_noise.DEFAULT_DRAWS`): runs per mode of both sets under the
+    subject's own trial variability (`study/motor_noise.py`, ≈ 20 s per set on 2 cores)."""
     t_start = time.perf_counter()
     # Its optional dependencies first, before minutes of work (pyproject.toml's extras).
     require("ezc3d", "c3d", "synstand reproduce (C3D trials)")
@@ -345,6 +348,13 @@ def run(
             found = ens[0] if key == "nominal" and ens else ensemble.evaluate(models[key], synergies=key)
             bounds[key] = {**found.row(), "member": f"{key} set", "synergies": key}
     step("δ3 boundaries (bisection to 0.5 ms)", 1, 1)
+    n_noise = (0 if quick else motor_noise.DEFAULT_DRAWS) if motor_noise_draws is None else motor_noise_draws
+    noise: dict[str, list[dict[str, Any]]] = {}
+    if n_noise > 0:
+        for key in ("nominal", "extracted"):
+            step("motor noise (the subject's trial variability)", len(noise), 2)
+            noise[key] = [r.row() for r in motor_noise.run(models[key], n_noise)]
+        step("motor noise (the subject's trial variability)", 2, 2)
     ens_rows = [r.row() for r in ens]
     ens_spread = ensemble.spread(ens) if ens else {}
     if ens:
@@ -398,6 +408,7 @@ def run(
         "sweep_check": sweep_check,
         "boundaries": bounds,
         "ensemble": {"members": ens_rows, "spread": ens_spread},
+        "motor_noise": noise,
         "model_path": None if model_path is None else str(model_path),
     }
     truth_file = Path(paths[0]).parent / "ground_truth_synergies.toml"
