@@ -183,9 +183,8 @@ def _motor_noise_markdown(summary: Mapping[str, Any]) -> list[str]:
         for r in rows:
             share = 100 * r["stand_and_stay_up"] / r["n_draws"]
             classes = "; ".join(f"{k} {v}" for k, v in r["counts"].items())
-            lines.append(
-                f"| {key} | {r['mode']} | {r['stand_and_stay_up']} / {r['n_draws']} ({share:.0f} %) | {classes} |"
-            )
+            runs = f"{r['stand_and_stay_up']} / {r['n_draws']} ({share:.0f} %)"
+            lines.append(f"| {key} | {r['mode']} | {runs} | {classes} |")
     lines.append("")
     return lines
 
