@@ -71,3 +71,33 @@ def test_tracks_the_emg_when_it_already_meets_the_torques(model, run):
     sol = inverse.solve_activations(model, q, qd, qdd, m_true, measured=np.ones(12, bool), extra_torque=extra)
     assert np.all(sol.feasible)
     assert np.max(np.abs(sol.activation - m_true)) < 1e-6
+
+
+@pytest.mark.parametrize("d3_s", [0.0, 0.05])
+def test_postural_replay_matches_the_simulated_delayed_pid(d3_s):
+    """The delayed PID replayed along a run's own kinematics (docs/calibration.md H41) is the
+    torque the simulation applied, up to the replay's sampling (RK4 stages vs 1 ms samples),
+    until the stance stage engages; the stance stage's own command is not replayed."""
+    from synstand.data import subject
+
+    m = subject.provisional_model()
+    r = synstand.simulate(m, onset_shifts_s={3: d3_s})
+    tr = r.trajectory
+    est = inverse.postural_torque_along(m, tr.t, tr.q, tr.qd)
+    pre = tr.t < r.outcome.metrics["success_time_s"]
+    rms = np.sqrt((tr.torque_postural[pre] ** 2).mean(axis=0))
+    assert rms.min() > 5.0  # a real load on every joint, not a vacuous match
+    assert np.abs(est[pre] - tr.torque_postural[pre]).max() < 0.5  # N·m
+    assert np.abs(est).max() <= 50.0  # the paper's clip
+    # after engagement (no delay, a 0.2 s ramp) the PID fades out
+    assert np.abs(est[-1]).max() < 1e-6
+
+
+def test_postural_replay_refuses_an_integral_term_and_is_off_with_the_pid():
+    m = synstand.Model.default()
+    t = np.arange(0.0, 1.0, 0.001)
+    q = np.tile(m.reference()["q"][0], (len(t), 1))
+    with pytest.raises(ValueError, match="postural.ki_nm_per_rad_s"):
+        inverse.postural_torque_along(m.replace({"postural.ki_nm_per_rad_s.knee": 10.0}), t, q, 0 * q)
+    off = inverse.postural_torque_along(m.replace({"postural.enabled": 0}), t, q + 0.1, 0 * q)
+    assert not off.any()

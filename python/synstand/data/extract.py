@@ -255,6 +255,7 @@ def from_trials(
     muscle_scale: str = "peak",
     floor: str = TRIALS_FLOOR,
     progress: Any | None = None,
+    postural_replay: bool = False,
 ) -> TrialsExtraction:
     """C3D trials → EMG envelopes, kinematics, inverse dynamics, eq. (15) → synergy analysis.
 
@@ -264,7 +265,8 @@ def from_trials(
     (`extract`): "peak" (default) factorises each muscle scaled to its peak over the session, "none"
     the activations in activation units. `floor` (`extract`): "subtract" (default) fits each
     temporal pattern as floor + trapezoid and drives with the trapezoid, "none" fits the
-    trapezoid alone. `progress(stage, done, total)`."""
+    trapezoid alone. `postural_replay` (`inverse.prepare`): also subtract the delayed PID's
+    torque replayed along each trial. `progress(stage, done, total)`."""
     if source not in ("activations", "emg"):
         raise ValueError(f"source = {source!r}: allowed 'activations' or 'emg'")
     files = [Path(p) for p in paths]
@@ -286,6 +288,7 @@ def from_trials(
         window_s=window_s,
         closed_loop=closed_loop,
         progress=(lambda d, t: progress("kinematics", d, t)) if progress else None,
+        postural_replay=postural_replay,
     )
     data = prep.activations if source == "activations" else prep.envelopes
     ana = extract(

@@ -23,6 +23,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from scipy.interpolate import CubicHermiteSpline
+
 from synstand import _core
 from synstand._core import MUSCLE_NAMES
 from synstand.data import emg as emg_mod
@@ -131,6 +133,70 @@ def closed_loop_torque(model: Model, t: Any, q: Any, qd: Any) -> np.ndarray:
     return -k * (q - slow) - b * qd
 
 
+def postural_torque_along(model: Model, t_sim: Any, q: Any, qd: Any) -> np.ndarray:
+    """The paper's delayed PID (eqs. (13)–(14), `postural.rs`) replayed along a measured motion
+    (T, 4 N·m): T_p = clip(K_P Δq + K_D Δq̇_f, τ_min, τ_max), Δx(t) = x̂(t − λ) − x(t − λ), with x̂
+    the model's reference motion at simulation time `t_sim` (cubic Hermite, held outside it, as
+    `reference.rs`), the error before the first sample held, Δq̇ low-passed at
+    `postural.derivative_filter_hz` (first order, from 0, exact for a hold between samples), and
+    the coupled gains K = I(θ_d)·(ω_c² cos φ, ω_c sin φ)·scale when `postural.inertia_gains` (else
+    per joint). The integral term is not replayed (every K_I is 0 in the bundled models; a
+    non-zero one is refused). Once the stance stage engages — the first sample whose CoM is at η
+    over the feet, plus `stance.engage_delay_s` — the PID ramps out with the stance stage's
+    `feedback_ramp_time_constant_s` (at once when 0); the stance stage's own command is not
+    replayed (its prediction needs the motor commands). Docs/calibration.md H41."""
+    t = np.asarray(t_sim, float)
+    q = np.asarray(q, float)
+    qd = np.asarray(qd, float)
+    out = np.zeros_like(q)
+    if not model.get("postural.enabled"):
+        return out
+    ki = [model.get(f"postural.ki_nm_per_rad_s.{j}") for j in JOINTS]
+    if any(k != 0.0 for k in ki):
+        raise ValueError(f"postural.ki_nm_per_rad_s = {ki}: the replay has no integral term (allowed: 0)")
+    ref = model.reference()
+    spline = CubicHermiteSpline(ref["t"], ref["q"], ref["qd"], axis=0)
+    tc = np.clip(t, ref["t"][0], ref["t"][-1])
+    inside = (t > ref["t"][0]) & (t < ref["t"][-1])
+    eq = spline(tc) - q
+    eqd = np.where(inside[:, None], spline(tc, 1), 0.0) - qd
+    lam = model.get("postural.delay_s")
+    td = t - lam
+    dq = np.stack([np.interp(td, t, eq[:, j]) for j in range(4)], axis=1)
+    dqd = np.stack([np.interp(td, t, eqd[:, j]) for j in range(4)], axis=1)
+    f_hz = model.get("postural.derivative_filter_hz")
+    if f_hz > 0.0:
+        wc = 2.0 * np.pi * f_hz
+        filt = np.zeros_like(dqd)
+        for i in range(1, len(t)):
+            a = np.exp(-wc * (t[i] - t[i - 1]))
+            filt[i] = dqd[i - 1] + (filt[i - 1] - dqd[i - 1]) * a
+        dqd = filt
+    if model.get("postural.inertia_gains"):
+        design = np.array([model.get(f"postural.design_posture_rad.{j}") for j in JOINTS])
+        inertia = model.mass_matrix(design)
+        scale = model.get("postural.coupled_gain_scale")
+        w, lead = model.get("postural.crossover_radps"), np.radians(model.get("postural.lead_deg"))
+        raw = dq @ (inertia * scale * w * w * np.cos(lead)).T + dqd @ (inertia * scale * w * np.sin(lead)).T
+    else:
+        kp = np.array([model.get(f"postural.kp_nm_per_rad.{j}") for j in JOINTS])
+        kd = np.array([model.get(f"postural.kd_nms_per_rad.{j}") for j in JOINTS])
+        raw = kp * dq + kd * dqd
+    tau = np.clip(raw, model.get("postural.torque_min_nm"), model.get("postural.torque_max_nm"))
+    if model.get("stance.enabled"):
+        com = model.com(q)
+        eta = model.get("outcome.height_threshold_m")
+        lo, hi = model.get("outcome.support_x_min_m"), model.get("outcome.support_x_max_m")
+        up = np.flatnonzero((com[:, 1] >= eta) & (com[:, 0] >= lo) & (com[:, 0] <= hi))
+        if len(up):
+            t_engaged = t[up[0]] + model.get("stance.engage_delay_s")
+            ramp = model.get("stance.feedback_ramp_time_constant_s")
+            after = t >= t_engaged
+            keep = np.exp(-(t - t_engaged) / ramp) if ramp > 0.0 else np.zeros_like(t)
+            tau = np.where(after[:, None], tau * keep[:, None], tau)
+    return tau
+
+
 def reference_seat_off(model: Model) -> float:
     """Seat-off time (s, simulation time) of the model's reference motion: the first time the
     chair force of its inverse dynamics reaches 0 (the hip rises above the chair height)."""
@@ -194,13 +260,16 @@ def prepare(
     max_disagreement_s: float = 0.1,
     angle_offsets_rad: Any = None,
     progress: Any | None = None,
+    postural_replay: bool = False,
 ) -> Prepared:
     """Trials → kinematics (10 Hz), seat-off, aligned window, EMG envelopes (normalised per muscle
     over the session), inverse dynamics and eq. (15) activations; plate residuals per trial.
 
     `closed_loop` (default): the muscles supply the needed torque minus what the model's closed loop
     adds along each trial's motion (`closed_loop_torque`, computed over the window from its start,
-    which is quiet sitting); `extra_torque` (T, 4) or (trials, T, 4) is subtracted as well."""
+    which is quiet sitting); `extra_torque` (T, 4) or (trials, T, 4) is subtracted as well.
+    `postural_replay` (off by default; docs/calibration.md H41): the delayed PID's torque along
+    each trial (`postural_torque_along`, seat-off at the reference's) is subtracted too."""
     model = Model.default() if model is None else model
     if not trials:
         raise ValueError("no trials given")
@@ -268,6 +337,10 @@ def prepare(
     if closed_loop:
         for k in range(n):
             extra[k] += closed_loop_torque(model, rel, qa[k], qda[k])
+    if postural_replay:  # seat-off aligned with the reference's: simulation time = rel + its seat-off
+        t_so = reference_seat_off(model)
+        for k in range(n):
+            extra[k] += postural_torque_along(model, rel + t_so, qa[k], qda[k])
     extra = extra.reshape(n * s, 4)
     sol = solve_activations(
         model, flat(qa), flat(qda), flat(qdda), flat(np.nan_to_num(target)), measured, extra
