@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
-
 from scipy.interpolate import CubicHermiteSpline
 
 from synstand import _core
