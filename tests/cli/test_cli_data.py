@@ -173,3 +173,17 @@ def test_subject_generate_closed_loop_trials(tmp_path):
         main, ["subject", "generate", "--motion", "replayed", "--out", str(tmp_path / "x")]
     )
     assert bad.exit_code == 2 and "'replayed' is not one of 'reference', 'simulated'" in bad.output
+
+
+def test_extract_with_the_postural_replay_subtracts_more_torque(trials, tmp_path):
+    files = sorted(str(p) for p in trials.glob("trial_*.c3d"))
+    texts = {}
+    for flag in ([], ["--postural-replay"]):
+        out = tmp_path / f"s{len(flag)}.toml"
+        r = CliRunner().invoke(
+            main, ["extract", *files, "--out", str(out), "--restarts", "1", "--n-max", "3", *flag]
+        )
+        assert r.exit_code == 0, r.output
+        texts[len(flag)] = out.read_text()
+    assert "closed_loop_torque_subtracted = false" in texts[0]  # the default model: no impedance
+    assert "closed_loop_torque_subtracted = true" in texts[1]

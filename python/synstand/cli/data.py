@@ -417,6 +417,12 @@ def _summary(ex: TrialsExtraction, out: Path) -> None:
     help="fit each temporal pattern as a constant floor (EMG baseline noise) + trapezoid and "
     "drive with the trapezoid, or fit the trapezoid alone",
 )
+@click.option(
+    "--postural-replay",
+    is_flag=True,
+    help="also subtract the model's delayed PID torque replayed along each trial (until its stance "
+    "stage would engage; docs/calibration.md H41)",
+)
 @FORCE_OPTION
 def extract_cmd(
     trials,
@@ -433,6 +439,7 @@ def extract_cmd(
     open_loop,
     muscle_scale,
     floor,
+    postural_replay,
     force,
 ) -> None:
     """Extract a synergy model from TRIALS (C3D) and write it as OUT."""
@@ -462,6 +469,7 @@ def extract_cmd(
             muscle_scale=muscle_scale,
             floor=floor,
             progress=cb,
+            postural_replay=postural_replay,
         )
     path = extract.write_extraction(out, ex, kind=patterns)
     _summary(ex, path)
