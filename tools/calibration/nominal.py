@@ -357,15 +357,22 @@ def extract_nominal(
     restarts: int = 10,
     motion: str = "reference",
     n_synergies: int | None = None,
+    window_s: tuple[float, float] = extract.DEFAULT_WINDOW_S,
 ):
     """Steps 7–9: the reference subject from the provisional set → extraction → role numbering →
     the synergy file at `path`. Returns the extraction (`extract.TrialsExtraction`). `motion`:
     the subject's trials (`subject.generate`); `n_synergies`: N fixed instead of chosen (a
-    diagnostic, docs/calibration.md H39)."""
+    diagnostic, docs/calibration.md H39); `window_s`: the extraction's window around seat-off
+    (H42)."""
     with tempfile.TemporaryDirectory() as tmp:
         s = subject.generate(tmp, n_trials=n_trials, seed=seed, model=model_provisional, motion=motion)
         ex = extract.from_trials(
-            s["trials"], model=model_provisional, restarts=restarts, seed=seed, n=n_synergies
+            s["trials"],
+            model=model_provisional,
+            restarts=restarts,
+            seed=seed,
+            n=n_synergies,
+            window_s=window_s,
         )
         a = ex.analysis
         numbering = "activation order (N ≠ 4)"
@@ -391,6 +398,7 @@ def extract_nominal(
                     "nmf_restarts": restarts,
                     "motion": motion,
                     "n_synergies": "chosen" if n_synergies is None else n_synergies,
+                    "window_s": list(window_s),
                 },
                 "numbering": numbering,
                 "refit": "none (the extracted set as extracted)",
