@@ -6,7 +6,7 @@ The members: the nominal body with every synergy's amplitude scaled by an antith
 of σ 8 % (the reference subject's amplitude variability), z from `default_rng(40)`; amplitudes
 only, because the rule reads no onset shift (issue 12). Scored as the rule's other bodies.
 
-`python -m tools.calibration.motor_noise_rule --out DIR` from the repository root; writes
+`python -m tools.calibration.motor_noise_rule --out DIR [--start SET]` from the repository root; writes
 DIR/nominal_h40.toml and DIR/noise.json; the search is checkpointed in DIR/nominal.ckpt (an
 interrupted run resumes). Not part of `make nominal`: a hypothesis under test."""
 
@@ -50,14 +50,22 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--out", type=Path, required=True, help="output and checkpoint folder")
     ap.add_argument("--models", type=Path, default=Path("models"), help="folder of default.toml")
+    ap.add_argument(
+        "--start",
+        type=Path,
+        default=None,
+        help="start set of the search (default: MODELS/extracted_synergies.toml, the chain's "
+        "extraction; H40b starts from H42's closed-loop extraction)",
+    )
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     model = Model.from_toml(args.models / "default.toml")
-    start = model.with_synergies(args.models / "extracted_synergies.toml")
+    start_file = args.start or args.models / "extracted_synergies.toml"
+    start = model.with_synergies(start_file)
     s = settings(start.n_synergies)
     res = rule.calibrate(start, s, threads=args.threads, checkpoint=args.out / "nominal.ckpt")
-    path = rule.write(args.out / "nominal_h40.toml", start, res, s, "models/extracted_synergies.toml")
+    path = rule.write(args.out / "nominal_h40.toml", start, res, s, str(start_file))
     print(f"wrote {path} (cost {res.cost:.2f}, search seed {res.seed}, generation {res.generation})")
     rows = [r.row() for r in motor_noise.run(model.with_synergies(path), threads=args.threads)]
     (args.out / "noise.json").write_text(json.dumps(rows, indent=1) + "\n")
