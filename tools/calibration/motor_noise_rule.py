@@ -19,12 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from synstand.data.subject import Variability
 from synstand.model import Model
 from synstand.study import calibrate as rule
 from synstand.study import motor_noise
 
-#: The reference subject's amplitude variability (`subject.Variability.amplitude_sd`).
-AMPLITUDE_SD = 0.08
+#: The reference subject's amplitude variability.
+AMPLITUDE_SD = Variability().amplitude_sd
 DRAW_SEED = 40
 
 

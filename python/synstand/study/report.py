@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from synstand.data.subject import Variability
 from synstand.study import ensemble
 from synstand.study.claims import _f, _fig8_cells
 from synstand.study.metrics import D3_S, DIAGNOSTIC_SET, SETS, SYNTHETIC_NOTE, run_name
@@ -169,12 +170,13 @@ def _motor_noise_markdown(summary: Mapping[str, Any]) -> list[str]:
     noise = summary.get("motor_noise") or {}
     if not noise:
         return []
+    var = Variability()  # the draws `reproduce` runs (`motor_noise.run`'s defaults)
     lines = [
         "## Motor noise: the rise under the subject's own trial variability",
         "",
         "Each set run with the reference subject's per-trial draws (each synergy's amplitude ×(1 + "
-        "N(0, 0.08)), its onset + N(0, 15 ms); seed 0), in three modes (`synstand motor-noise`): "
-        "how many runs stand up and stay up to the horizon.",
+        f"N(0, {var.amplitude_sd:g})), its onset + N(0, {1000 * var.onset_sd_s:g} ms); seed 0), in "
+        "three modes (`synstand motor-noise`): how many runs stand up and stay up to the horizon.",
         "",
         "| set | mode | stand and stay up | outcome classes (runs) |",
         "|---|---|---|---|",
