@@ -63,6 +63,9 @@ pub enum StopReason {
     Success,
     /// Stood up and holds still with nothing left to change it (`outcome.stop_when_still`).
     Still,
+    /// The feet would leave the floor while the body goes over their edge
+    /// (`outcome.stop_at_feet_off_floor`, `Tracker::feet_off_floor`).
+    FeetOffFloor,
 }
 
 impl StopReason {
@@ -75,9 +78,10 @@ impl StopReason {
             StopReason::UnrecoverableExit => "unrecoverable_exit",
             StopReason::Success => "success",
             StopReason::Still => "still",
+            StopReason::FeetOffFloor => "feet_off_floor",
         }
     }
-    pub const ALL: [StopReason; 7] = [
+    pub const ALL: [StopReason; 8] = [
         StopReason::Horizon,
         StopReason::Diverged,
         StopReason::BodyContact,
@@ -85,6 +89,7 @@ impl StopReason {
         StopReason::UnrecoverableExit,
         StopReason::Success,
         StopReason::Still,
+        StopReason::FeetOffFloor,
     ];
 }
 
@@ -193,8 +198,11 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     // The knee's deepest excursion into the chair behind its front face, the whole run (issue 11
     // item 4: no point of the body inside the chair; docs/calibration.md H23).
     "max_knee_face_depth_m",
+    // When the feet would leave the floor with the CoM outside the support area (a fall over
+    // the toes or the heels; `Tracker::feet_off_floor`).
+    "feet_off_floor_time_s",
 ];
-pub const N_METRICS: usize = 56;
+pub const N_METRICS: usize = 57;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 /// Engine 0.10's recovering runs of the bundled sweeps fall out and down for up to 132 ms before
@@ -284,6 +292,9 @@ pub struct Tracker {
     /// With `stop_when_still`: since when every joint's |θ̇| has been at most `still_speed_radps`
     /// (reset when one is not).
     still_since: Option<f64>,
+    /// When the floor first had to pull the feet down while the CoM was outside the support
+    /// area after an exit or a later fall ([`Tracker::feet_off_floor`]).
+    feet_off_floor: Option<f64>,
 }
 
 impl Tracker {
@@ -333,6 +344,7 @@ impl Tracker {
             falling_out_since: None,
             fall_decided_s: None,
             still_since: None,
+            feet_off_floor: None,
         }
     }
 
@@ -408,6 +420,18 @@ impl Tracker {
             }
         }
         self.max_com_y = self.max_com_y.max(y);
+        // The feet stand on the floor (foot.rs): a pull (F_y < 0) means they would leave it. With
+        // the CoM beyond the toes, the body is going over them.
+        if self.feet_off_floor.is_none()
+            && s.floor_fy < 0.0
+            && x > self.c.support_x_max_m
+            && (self.exit.is_some() || self.later_fall.is_some())
+        {
+            self.feet_off_floor = Some(s.t);
+            if self.success.is_none() {
+                self.fall_decided_s.get_or_insert(s.t);
+            }
+        }
 
         for (k, tau) in [s.torque_muscle, s.torque_postural, s.torque_impedance, s.torque_intrinsic].iter().enumerate() {
             for j in 0..4 {
@@ -497,6 +521,18 @@ impl Tracker {
     /// Some point of the body went below the floor or into the chair: the run ends.
     pub fn body_down(&self) -> bool {
         self.body_down.is_some()
+    }
+
+    /// The feet would leave the floor while the body goes over an edge of them: after an exit
+    /// (before success) or a later fall, with the CoM outside the support area, the floor would
+    /// have to pull the feet down (F_y < 0). Feet that stand on the floor (`foot.cop_limit`)
+    /// cannot be pulled: the foot tips about its toe or heel and the body falls (no step is
+    /// modelled). From here on, a model that keeps the ankle pinned follows no physical motion:
+    /// the ankle folds past its range and the state runs away (`diverged`, engine 0.14's
+    /// onset_amplitude_s2_s3: 952 runs). A test proven on the bundled sweeps, not a theorem:
+    /// no full run in which it holds stands up or stays up afterwards (docs/sweeps.md).
+    pub fn feet_off_floor(&self) -> bool {
+        self.feet_off_floor.is_some()
     }
 
     /// The opt-in early stops of issue 15 that apply now, if any (checked after every step).
@@ -630,6 +666,7 @@ impl Tracker {
         m[53] = self.rise_peak_face_force;
         m[54] = self.rise_peak_excursion;
         m[55] = self.max_knee_face_depth;
+        m[56] = self.feet_off_floor.unwrap_or(nan);
         Outcome {
             label,
             strategy,
@@ -710,6 +747,50 @@ mod tests {
             }
         };
         assert!(!track(wobble, 1.0).unrecoverable());
+    }
+
+    /// `track` with the floor's vertical reaction `floor_fy(t)` (N).
+    fn track_floor(path: impl Fn(f64) -> (f64, f64), floor_fy: impl Fn(f64) -> f64, until_s: f64) -> Tracker {
+        let m = Model::default();
+        let mut tr = Tracker::new(m.outcome, m.chair.height_m);
+        for i in 0..=(until_s / 1e-3).round() as usize {
+            let t = i as f64 * 1e-3;
+            let (x, y) = path(t);
+            let chair_fy = if t < 0.1 { 100.0 } else { 0.0 };
+            tr.push(&Sample { t, com: Vec2::new(x, y), chair_fy, floor_fy: floor_fy(t), ..Default::default() });
+        }
+        tr
+    }
+
+    #[test]
+    fn feet_pulled_with_the_com_beyond_the_toes_end_as_the_exits_fall() {
+        // Out over the toes (x_max = 0.2 m) at 0.2 s; the floor pulls from 0.3 s, before the
+        // no-recovery hold (0.25 s) has passed.
+        let over = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (0.21 + (t - 0.2), 0.8) };
+        let pull = |t: f64| if t < 0.3 { 600.0 } else { -1.0 };
+        let tr = track_floor(over, pull, 0.35);
+        assert!(tr.feet_off_floor() && !tr.unrecoverable());
+        assert_eq!(tr.finish().metric("feet_off_floor_time_s"), Some(0.3));
+        // A run that runs away after it is labelled by its fall, not `diverged`.
+        let mut gone = tr.clone();
+        gone.mark_diverged();
+        assert_eq!(gone.label(), Label::FellForward);
+        // Without the pull, or before it, nothing is decided.
+        assert!(!track_floor(over, |_| 600.0, 0.35).feet_off_floor());
+        assert!(!track_floor(over, pull, 0.299).feet_off_floor());
+    }
+
+    #[test]
+    fn feet_pulled_behind_the_heels_or_over_the_feet_are_not_a_fall() {
+        // The bundled sweeps' backward pulls recover (docs/sweeps.md); over the feet, a pull in
+        // the rise is the rule's bound (floor_min_force_y_n), not a fall.
+        let behind = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (-0.11 - (t - 0.2), 0.8) };
+        let pull = |t: f64| if t < 0.3 { 600.0 } else { -1.0 };
+        assert!(!track_floor(behind, pull, 0.5).feet_off_floor());
+        assert!(!track_floor(|_| (0.0, 0.8), pull, 0.5).feet_off_floor());
+        let mut gone = track_floor(behind, pull, 0.3);
+        gone.mark_diverged();
+        assert_eq!(gone.label(), Label::Diverged);
     }
 
     #[test]

@@ -336,6 +336,12 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
                     tracker.mark_stop(StopReason::BodyContact);
                     break;
                 }
+                if m.outcome.stop_at_feet_off_floor && m.foot.cop_limit && tracker.feet_off_floor() {
+                    // The feet would leave the floor as the body goes over their edge: a fall the
+                    // pinned ankle cannot follow (outcome.rs). The run ends here, the time recorded.
+                    tracker.mark_stop(StopReason::FeetOffFloor);
+                    break;
+                }
                 if m.outcome.early_stop && tracker.settled() {
                     tracker.mark_stop(StopReason::LaterFall);
                     break;

@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 19] = [
+pub const SWITCH_PATHS: [&str; 20] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -38,6 +38,7 @@ pub const SWITCH_PATHS: [&str; 19] = [
     "stance.srs_in_model",
     "stance.nonlinear_advance",
     "outcome.stop_when_still",
+    "outcome.stop_at_feet_off_floor",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -227,7 +228,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v, w] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v, w, x] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -248,6 +249,7 @@ impl Model {
             (u, &mut self.stance.srs_in_model),
             (v, &mut self.stance.nonlinear_advance),
             (w, &mut self.outcome.stop_when_still),
+            (x, &mut self.outcome.stop_at_feet_off_floor),
         ]
     }
 

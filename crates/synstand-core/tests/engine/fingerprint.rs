@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "1657786071c98b0163db8dacc917d8af2171cc4940183ca7361ebb0a8779fda0";
+const PINNED: &str = "eabe80c1e6069dd9ea90124eb2f7913ebdf50c998012ab928fc057960ff6eb33";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -236,6 +236,38 @@ fn a_body_that_leaves_backward_and_falls_forward_is_a_fall_not_diverged() {
 }
 
 #[test]
+fn a_body_thrown_over_its_toes_ends_when_its_feet_would_leave_the_floor() {
+    // A point of onset_amplitude_s2_s3 on engine 0.14 (S3 1.25× as strong, 175 ms early;
+    // S2 1.05×, 50 ms late): the CoM leaves over the toes at 1.70 s and, the ankle pinned, the body
+    // folds over it until the floor pulls the feet down with ≈ 1 body weight and the state runs
+    // away at 2.01 s, 5 ms before the no-recovery hold would have decided the fall (`diverged`).
+    let mut m = Model::default();
+    for (p, v) in [
+        ("synergy.3.amplitude_scale", 1.25),
+        ("synergy.3.onset_shift_s", -0.175),
+        ("synergy.2.amplitude_scale", 1.05),
+        ("synergy.2.onset_shift_s", 0.05),
+    ] {
+        m.set_param(p, v).unwrap();
+    }
+    let r = simulate(&Engine::new(m.clone()), Some(3.0), false);
+    assert_eq!((r.outcome.label, r.outcome.stop), (Label::FellForward, StopReason::FeetOffFloor));
+    let (exit, off, end) =
+        (metric(&r.outcome, "exit_time_s"), metric(&r.outcome, "feet_off_floor_time_s"), metric(&r.outcome, "end_time_s"));
+    assert!(exit < off && off <= end && end < 2.0, "exit {exit} s, feet off {off} s, end {end} s");
+    // Without the stop the same run goes on past the event and runs away; it is labelled by its
+    // fall (decided at the event), its stop reason `diverged`.
+    m.set_param("outcome.stop_at_feet_off_floor", 0.0).unwrap();
+    let r = simulate(&Engine::new(m.clone()), Some(3.0), false);
+    assert_eq!((r.outcome.label, r.outcome.stop), (Label::FellForward, StopReason::Diverged));
+    assert_eq!(metric(&r.outcome, "feet_off_floor_time_s"), off);
+    // With pinned feet (the paper's eq. 1) the floor may pull: the stop does not apply.
+    m.set_param("outcome.stop_at_feet_off_floor", 1.0).unwrap();
+    m.set_param("foot.cop_limit", 0.0).unwrap();
+    assert_ne!(simulate(&Engine::new(m), Some(3.0), false).outcome.stop, StopReason::FeetOffFloor);
+}
+
+#[test]
 fn early_stop_ends_a_settled_run() {
     // A passive body standing with a slight forward lean, no chair: the CoM starts over the
     // feet above η (success at t = 0), then the chain buckles or topples (a later fall), after
