@@ -65,6 +65,16 @@ pub fn knee_face_depth(c: &Chair, chain: &Chain, k: &Kinematics) -> f64 {
     knee_in_block(c, chain, k).map_or(0.0, |knee| c.seat_x_max_m - knee.x)
 }
 
+/// How far the knee is inside the chair's block through its nearest surface, min(x_edge − x_knee,
+/// H − y_knee) (m; 0 outside): the depth issue 11 item 4 bounds. It equals `knee_face_depth` for a
+/// knee pressed back against the front face; a knee that drops onto the seat from above on a
+/// low chair is barely inside (the seat's top is its nearest surface) while it lies far behind
+/// the face. An output only: the face's law (`knee_contact`) pushes horizontally either way.
+#[inline(always)]
+pub fn knee_chair_depth(c: &Chair, chain: &Chain, k: &Kinematics) -> f64 {
+    knee_in_block(c, chain, k).map_or(0.0, |knee| (c.seat_x_max_m - knee.x).min(c.height_m - knee.y))
+}
+
 /// The knee's position while it is inside the chair's block (below the seat, within its span),
 /// else None.
 #[inline(always)]

@@ -128,6 +128,8 @@ pub struct Sample {
     pub chair_face_fx: f64,
     /// How far the knee is inside the chair behind its front face (`chair::knee_face_depth`), m.
     pub knee_face_depth_m: f64,
+    /// How far the knee is inside the chair through its nearest surface (`chair::knee_chair_depth`), m.
+    pub knee_chair_depth_m: f64,
     /// How far the joint furthest outside its range (`resistance.range_lo_rad` … `range_hi_rad`,
     /// where eq. (2)'s limit torque sets in) is beyond it, rad (0 inside every range).
     pub range_excursion_rad: f64,
@@ -201,8 +203,11 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     // When the feet would leave the floor with the CoM outside the support area (a fall over
     // the toes or the heels; `Tracker::feet_off_floor`).
     "feet_off_floor_time_s",
+    // The knee's deepest point inside the chair through the block's nearest surface (the front
+    // face or the seat's top), the whole run (`chair::knee_chair_depth`).
+    "max_knee_chair_depth_m",
 ];
-pub const N_METRICS: usize = 57;
+pub const N_METRICS: usize = 58;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 /// Engine 0.10's recovering runs of the bundled sweeps fall out and down for up to 132 ms before
@@ -280,8 +285,9 @@ pub struct Tracker {
     rise_peak_face_force: f64,
     /// The largest `Sample::range_excursion_rad` over the same span.
     rise_peak_excursion: f64,
-    /// The largest `Sample::knee_face_depth_m` of the run.
+    /// The largest `Sample::knee_face_depth_m` and `knee_chair_depth_m` of the run.
     max_knee_face_depth: f64,
+    max_knee_chair_depth: f64,
     stop: StopReason,
     /// Since when the CoM, after an exit before success, has been outside the support area
     /// (on either side), moving away from it and down (reset when any of these stops holding).
@@ -340,6 +346,7 @@ impl Tracker {
             rise_peak_face_force: 0.0,
             rise_peak_excursion: 0.0,
             max_knee_face_depth: 0.0,
+            max_knee_chair_depth: 0.0,
             stop: StopReason::Horizon,
             falling_out_since: None,
             fall_decided_s: None,
@@ -480,6 +487,7 @@ impl Tracker {
             self.tracking_time += dt;
         }
         self.max_knee_face_depth = self.max_knee_face_depth.max(s.knee_face_depth_m);
+        self.max_knee_chair_depth = self.max_knee_chair_depth.max(s.knee_chair_depth_m);
         let (lowest, in_chair) = s.body_clearance;
         self.min_body_y = self.min_body_y.min(lowest);
         if self.body_down.is_none() && (lowest < 0.0 || in_chair) {
@@ -667,6 +675,7 @@ impl Tracker {
         m[54] = self.rise_peak_excursion;
         m[55] = self.max_knee_face_depth;
         m[56] = self.feet_off_floor.unwrap_or(nan);
+        m[57] = self.max_knee_chair_depth;
         Outcome {
             label,
             strategy,

@@ -1,6 +1,6 @@
 //! A whole run: initial state → RK4 steps with the delay line → trajectory and outcome.
 
-use crate::chair::{knee_contact_torques, knee_face_depth};
+use crate::chair::{knee_chair_depth, knee_contact_torques, knee_face_depth};
 use crate::foot;
 use crate::forward::{dispatch, part, Control, Engine, Fill, Outputs, State, TimeInputs, BOND_AT, STRETCH_AT};
 use crate::integrator::rk4_step;
@@ -239,6 +239,7 @@ fn observe(e: &Engine, reference_end_s: f64, t: f64, x: &State, o: &Outputs, tra
         torque_foot: o.torque_foot,
         chair_face_fx: knee_contact_torques(&m.chair, &e.chain, &o.kin).1,
         knee_face_depth_m: knee_face_depth(&m.chair, &e.chain, &o.kin),
+        knee_chair_depth_m: knee_chair_depth(&m.chair, &e.chain, &o.kin),
         range_excursion_rad: range_excursion(&m.resistance, &part(x, 0)),
     });
     if let Some(tr) = traj.as_mut() {

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "eabe80c1e6069dd9ea90124eb2f7913ebdf50c998012ab928fc057960ff6eb33";
+const PINNED: &str = "583f4df3d78d851d9c4feaa7d33e991668be37c89f3944553248d3cbfe8078b0";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

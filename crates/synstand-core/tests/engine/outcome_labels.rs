@@ -496,6 +496,38 @@ fn max_knee_face_depth_is_the_deepest_knee_inside_the_chair() {
     }
 }
 
+/// `max_knee_chair_depth_m` is the knee's deepest point inside the chair's block through its
+/// nearest surface, min(x_edge − x_knee, H − y_knee), recomputed by hand from the recorded θ: on
+/// the runs above, where the front face is the nearer surface (the same as the face depth), and
+/// on a 0.45 m chair, where the default's knee (0.51 m high when seated) drops onto the seat behind
+/// the face: far behind the face, barely under the seat's top.
+#[test]
+fn max_knee_chair_depth_is_the_depth_through_the_nearest_surface() {
+    let mut low = Model::default();
+    low.set_param("chair.height_m", 0.45).unwrap();
+    let low = Engine::new(low);
+    let low_run = simulate(&low, None, true);
+    let mut runs: Vec<(Engine, SimResult)> = nominal_and_knee_inside_the_chair().into_iter().map(|(_, e, r)| (e, r)).collect();
+    runs.push((low, low_run));
+    for (i, (e, r)) in runs.into_iter().enumerate() {
+        let tr = r.trajectory.unwrap();
+        let c = &e.model.chair;
+        let l0 = e.chain.length[0];
+        let by_hand = (0..tr.len()).fold(0.0, |a: f64, k| {
+            let th = tr.q[4 * k];
+            let (x, y) = (e.chain.ankle.x + l0 * th.sin(), e.chain.ankle.y + l0 * th.cos());
+            let inside = y < c.height_m && x < c.seat_x_max_m && x >= c.seat_x_min_m;
+            a.max(if inside { (c.seat_x_max_m - x).min(c.height_m - y) } else { 0.0 })
+        });
+        let (depth, face) = (metric(&r.outcome, "max_knee_chair_depth_m"), metric(&r.outcome, "max_knee_face_depth_m"));
+        assert!((depth - by_hand).abs() <= 1e-12, "run {i}: {depth} against {by_hand}");
+        assert!(depth <= face, "run {i}: through the nearest surface {depth} m, behind the face {face} m");
+        if i == 2 {
+            assert!(face > 0.05 && depth < 0.01, "the low chair's knee: {face} m behind the face, {depth} m inside");
+        }
+    }
+}
+
 /// `rise_peak_range_excursion_rad` (docs/calibration.md H19) is how far the joint furthest
 /// outside its range (eq. (2)'s θ_lo … θ_hi) goes beyond it over the span of
 /// `rise_peak_joint_speed_radps`, recomputed here from the recorded θ: on the nominal, and with
