@@ -63,7 +63,7 @@ pub enum StopReason {
     Success,
     /// Stood up and holds still with nothing left to change it (`outcome.stop_when_still`).
     Still,
-    /// The feet would leave the floor while the body goes over their edge
+    /// The feet would leave the floor while the body goes over their toes
     /// (`outcome.stop_at_feet_off_floor`, `Tracker::feet_off_floor`).
     FeetOffFloor,
 }
@@ -200,8 +200,8 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     // The knee's deepest excursion into the chair behind its front face, the whole run (issue 11
     // item 4: no point of the body inside the chair; docs/calibration.md H23).
     "max_knee_face_depth_m",
-    // When the feet would leave the floor with the CoM outside the support area (a fall over
-    // the toes or the heels; `Tracker::feet_off_floor`).
+    // When the feet would leave the floor with the CoM beyond the toes (a fall over them;
+    // `Tracker::feet_off_floor`).
     "feet_off_floor_time_s",
     // The knee's deepest point inside the chair through the block's nearest surface (the front
     // face or the seat's top), the whole run (`chair::knee_chair_depth`).
@@ -298,8 +298,8 @@ pub struct Tracker {
     /// With `stop_when_still`: since when every joint's |θ̇| has been at most `still_speed_radps`
     /// (reset when one is not).
     still_since: Option<f64>,
-    /// When the floor first had to pull the feet down while the CoM was outside the support
-    /// area after an exit or a later fall ([`Tracker::feet_off_floor`]).
+    /// When the floor first had to pull the feet down while the CoM was beyond the toes after an
+    /// exit or a later fall ([`Tracker::feet_off_floor`]).
     feet_off_floor: Option<f64>,
 }
 
@@ -531,14 +531,15 @@ impl Tracker {
         self.body_down.is_some()
     }
 
-    /// The feet would leave the floor while the body goes over an edge of them: after an exit
-    /// (before success) or a later fall, with the CoM outside the support area, the floor would
-    /// have to pull the feet down (F_y < 0). Feet that stand on the floor (`foot.cop_limit`)
-    /// cannot be pulled: the foot tips about its toe or heel and the body falls (no step is
-    /// modelled). From here on, a model that keeps the ankle pinned follows no physical motion:
-    /// the ankle folds past its range and the state runs away (`diverged`, engine 0.14's
-    /// onset_amplitude_s2_s3: 952 runs). A test proven on the bundled sweeps, not a theorem:
-    /// no full run in which it holds stands up or stays up afterwards (docs/sweeps.md).
+    /// The feet would leave the floor while the body goes over their toes: after an exit (before
+    /// success) or a later fall, with the CoM beyond the toes, the floor would have to pull the
+    /// feet down (F_y < 0). Feet that stand on the floor (`foot.cop_limit`) cannot be pulled: the
+    /// foot tips about its toe and the body falls (no step is modelled). From here on a model that
+    /// keeps the ankle pinned follows no physical motion: the ankle folds past its range and the
+    /// state runs away (engine 0.14, full-length runs of the bundled sweeps: 2,474 `diverged`). A
+    /// test proven on the bundled sweeps, not a theorem: no run in which it holds changes label,
+    /// strategy or stays_up when it ends there (docs/sweeps.md). Behind the heels it is not a
+    /// fall: 15 such runs of the bundled sweeps come back over the feet and stand.
     pub fn feet_off_floor(&self) -> bool {
         self.feet_off_floor.is_some()
     }

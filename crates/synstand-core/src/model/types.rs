@@ -363,7 +363,7 @@ pub struct OutcomeCriteria {
     /// reaches the floor or the chair (issue 7: the model has no contact there).
     #[serde(default = "yes")]
     pub stop_at_body_contact: bool,
-    /// End the run when the feet would leave the floor while the body goes over their edge
+    /// End the run when the feet would leave the floor while the body goes over their toes
     /// (`outcome::Tracker::feet_off_floor`; with `foot.cop_limit` only: pinned feet may be pulled).
     #[serde(default)]
     pub stop_at_feet_off_floor: bool,
