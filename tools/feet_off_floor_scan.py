@@ -28,14 +28,19 @@ def main() -> None:
     a = ap.parse_args()
     event, end = METRICS.index("feet_off_floor_time_s"), METRICS.index("end_time_s")
     diverged = STOP_REASONS.index("diverged")
-    print("| spec | points | event | classes differing | diverged, off / on | simulated s, off / on | saved |")
+    print(
+        "| spec | points | event | classes differing | diverged, off / on | simulated s, off / on | saved |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|")
     for path in a.specs:
         spec = load_spec(path)
         idx = np.arange(0, spec.n_points, a.stride, dtype=np.uint64)
         off, on = (
             _core.SweepEngine(
-                spec.model().replace({"outcome.stop_at_feet_off_floor": v}).core, spec.blocks, spec.duration_s, a.threads
+                spec.model().replace({"outcome.stop_at_feet_off_floor": v}).core,
+                spec.blocks,
+                spec.duration_s,
+                a.threads,
             ).run_indices(idx)
             for v in (False, True)
         )
@@ -43,9 +48,10 @@ def main() -> None:
         for k in ("label", "strategy", "stays_up"):
             differ |= off[k] != on[k]
         t_off, t_on = (float(r["metrics"][:, end].sum()) for r in (off, on))
+        n_event = int(np.isfinite(off["metrics"][:, event]).sum())
+        n_div = [int((r["stop_reason"] == diverged).sum()) for r in (off, on)]
         print(
-            f"| {spec.name} | {len(idx)} | {int(np.isfinite(off['metrics'][:, event]).sum())} | {int(differ.sum())} | "
-            f"{int((off['stop_reason'] == diverged).sum())} / {int((on['stop_reason'] == diverged).sum())} | "
+            f"| {spec.name} | {len(idx)} | {n_event} | {int(differ.sum())} | {n_div[0]} / {n_div[1]} | "
             f"{t_off:,.0f} / {t_on:,.0f} | {1 - t_on / t_off:.1%} |",
             flush=True,
         )
