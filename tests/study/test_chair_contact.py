@@ -37,9 +37,10 @@ def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
     strict=True,
     reason=(
         "known gap (issue 11 item 4, docs/calibration.md H23, H31, H32, H38): the 300 kN/m face "
-        "holds the knee within 1.11 cm on engine 0.14 (δ3 = +13 ms, the deepest of a 1 ms scan "
+        "holds the knee within 1.11 cm on engines 0.14-0.15 (δ3 = +13 ms, the deepest of a 1 ms scan "
         "over ±200 ms; engine 0.13: 1.11 cm at -118 ms, impacts of up to 3.9 kN; engine 0.12: "
-        "1.33 cm, 4.7 kN); engine 0.11's 10 kN/m face let it sink 10.3 cm"
+        "1.33 cm, 4.7 kN); engine 0.11's 10 kN/m face let it sink 10.3 cm; over the bundled sweeps "
+        "(engine 0.15) up to 3.36 cm, in runs that fail or fall"
     ),
 )
 def test_the_default_keeps_the_knee_out_of_the_chair() -> None:
