@@ -373,8 +373,9 @@ def test_first_stage_changes_move_only_the_first_search_to_the_changed_body(mode
 
 def test_the_objective_is_blind_to_the_feet_off_floor_stop(model: synstand.Model) -> None:
     """The rule's runs go on past the feet leaving the floor over the toes (docs/calibration.md
-    H45): a start whose candidates go over their toes costs the same with the model's stop on
-    (the default since engine 0.15) as with it off, where the shorter runs would cost less effort."""
+    H45): a start whose candidates go over their toes gives the same search with the model's stop
+    on (the default since engine 0.15) as with it off. Were the stop left on in the search, its
+    shorter failing runs would cost less effort, and the two would differ (checked)."""
     start = model.replace({"synergy.3.amplitude_scale": 1.2, "synergy.2.amplitude_scale": 1.3})
     assert synstand.simulate(start, record=False).outcome.stop_reason == "feet_off_floor"
     on = rule.calibrate(start, TINY)
