@@ -7,7 +7,7 @@ use crate::common;
 use synstand_core::chair::{knee_contact_torques, knee_face_depth};
 use synstand_core::model::{LiftOff, Model, OutcomeCriteria};
 use synstand_core::outcome::{Label, Outcome, Sample, StopReason, Strategy, Tracker};
-use synstand_core::sim::{simulate, SimResult};
+use synstand_core::sim::{simulate, SimResult, Trajectory};
 use synstand_core::skeletal::{Vec2, Vec4};
 use synstand_core::Engine;
 
@@ -467,6 +467,20 @@ fn rise_peak_chair_face_force_is_the_largest_push_of_the_front_face_in_the_rise(
     }
 }
 
+/// The largest `depth(x_knee, y_knee)` over the recorded run while the knee is inside the chair's
+/// block (below the seat, within its span), 0 outside: the knee by hand at the ankle +
+/// L_shank (sin θ_ankle, cos θ_ankle).
+fn deepest_knee_in_chair(e: &Engine, tr: &Trajectory, depth: impl Fn(f64, f64) -> f64) -> f64 {
+    let c = &e.model.chair;
+    let l0 = e.chain.length[0];
+    (0..tr.len()).fold(0.0, |a: f64, i| {
+        let th = tr.q[4 * i];
+        let (x, y) = (e.chain.ankle.x + l0 * th.sin(), e.chain.ankle.y + l0 * th.cos());
+        let inside = y < c.height_m && x < c.seat_x_max_m && x >= c.seat_x_min_m;
+        a.max(if inside { depth(x, y) } else { 0.0 })
+    })
+}
+
 /// `max_knee_face_depth_m` (docs/calibration.md H23) is the knee's deepest excursion behind the
 /// chair's front face over the whole recorded run, recomputed here from the recorded θ: by hand
 /// x_edge − x_knee, the knee at the ankle + L_shank (sin θ_ankle, cos θ_ankle), while it is below
@@ -477,13 +491,7 @@ fn max_knee_face_depth_is_the_deepest_knee_inside_the_chair() {
     for (face_x_m, e, r) in nominal_and_knee_inside_the_chair() {
         let tr = r.trajectory.unwrap();
         let c = &e.model.chair;
-        let l0 = e.chain.length[0];
-        let by_hand = (0..tr.len()).fold(0.0, |a: f64, i| {
-            let th = tr.q[4 * i];
-            let (x, y) = (e.chain.ankle.x + l0 * th.sin(), e.chain.ankle.y + l0 * th.cos());
-            let inside = y < c.height_m && x < c.seat_x_max_m && x >= c.seat_x_min_m;
-            a.max(if inside { c.seat_x_max_m - x } else { 0.0 })
-        });
+        let by_hand = deepest_knee_in_chair(&e, &tr, |x, _| c.seat_x_max_m - x);
         let depth = metric(&r.outcome, "max_knee_face_depth_m");
         assert!((depth - by_hand).abs() <= 1e-12, "depth at {face_x_m:?}: {depth} against {by_hand}");
         let q0 = Vec4::from_column_slice(&tr.q[..4]);
@@ -512,13 +520,7 @@ fn max_knee_chair_depth_is_the_depth_through_the_nearest_surface() {
     for (i, (e, r)) in runs.into_iter().enumerate() {
         let tr = r.trajectory.unwrap();
         let c = &e.model.chair;
-        let l0 = e.chain.length[0];
-        let by_hand = (0..tr.len()).fold(0.0, |a: f64, k| {
-            let th = tr.q[4 * k];
-            let (x, y) = (e.chain.ankle.x + l0 * th.sin(), e.chain.ankle.y + l0 * th.cos());
-            let inside = y < c.height_m && x < c.seat_x_max_m && x >= c.seat_x_min_m;
-            a.max(if inside { (c.seat_x_max_m - x).min(c.height_m - y) } else { 0.0 })
-        });
+        let by_hand = deepest_knee_in_chair(&e, &tr, |x, y| (c.seat_x_max_m - x).min(c.height_m - y));
         let (depth, face) = (metric(&r.outcome, "max_knee_chair_depth_m"), metric(&r.outcome, "max_knee_face_depth_m"));
         assert!((depth - by_hand).abs() <= 1e-12, "run {i}: {depth} against {by_hand}");
         assert!(depth <= face, "run {i}: through the nearest surface {depth} m, behind the face {face} m");
