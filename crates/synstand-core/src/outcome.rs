@@ -119,6 +119,9 @@ pub struct Sample {
     pub postural_clipped: bool,
     /// The floor's vertical reaction on the feet (N).
     pub floor_fy: f64,
+    /// The feet stand on the floor (`foot.cop_limit`): it can push them but not pull them. False
+    /// for the paper's pinned feet, which the floor may pull.
+    pub feet_stand: bool,
     /// The floor's reaction is not one a foot standing on it gives: it pulls, or its CoP lies
     /// beyond the heel or the toe (foot.rs).
     pub cop_off_foot: bool,
@@ -430,6 +433,7 @@ impl Tracker {
         // The feet stand on the floor (foot.rs): a pull (F_y < 0) means they would leave it. With
         // the CoM beyond the toes, the body is going over them.
         if self.feet_off_floor.is_none()
+            && s.feet_stand
             && s.floor_fy < 0.0
             && x > self.c.support_x_max_m
             && (self.exit.is_some() || self.later_fall.is_some())
@@ -767,7 +771,8 @@ mod tests {
             let t = i as f64 * 1e-3;
             let (x, y) = path(t);
             let chair_fy = if t < 0.1 { 100.0 } else { 0.0 };
-            tr.push(&Sample { t, com: Vec2::new(x, y), chair_fy, floor_fy: floor_fy(t), ..Default::default() });
+            let sample = Sample { t, com: Vec2::new(x, y), chair_fy, floor_fy: floor_fy(t), feet_stand: true, ..Default::default() };
+            tr.push(&sample);
         }
         tr
     }

@@ -235,6 +235,7 @@ fn observe(e: &Engine, reference_end_s: f64, t: f64, x: &State, o: &Outputs, tra
         body_clearance: body_clearance(e, o),
         postural_clipped: o.postural_clipped.iter().any(|c| *c),
         floor_fy: o.force_floor.y,
+        feet_stand: m.foot.cop_limit,
         cop_off_foot: !foot::on_foot(&e.foot, o.torque_ankle + o.torque_foot, o.force_floor),
         torque_foot: o.torque_foot,
         chair_face_fx: knee_contact_torques(&m.chair, &e.chain, &o.kin).1,
@@ -337,7 +338,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
                     tracker.mark_stop(StopReason::BodyContact);
                     break;
                 }
-                if m.outcome.stop_at_feet_off_floor && m.foot.cop_limit && tracker.feet_off_floor() {
+                if m.outcome.stop_at_feet_off_floor && tracker.feet_off_floor() {
                     // The feet would leave the floor as the body goes over their edge: a fall the
                     // pinned ankle cannot follow (outcome.rs). The run ends here, the time recorded.
                     tracker.mark_stop(StopReason::FeetOffFloor);

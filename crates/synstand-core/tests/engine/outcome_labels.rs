@@ -261,10 +261,13 @@ fn a_body_thrown_over_its_toes_ends_when_its_feet_would_leave_the_floor() {
     let r = simulate(&Engine::new(m.clone()), Some(3.0), false);
     assert_eq!((r.outcome.label, r.outcome.stop), (Label::FellForward, StopReason::Diverged));
     assert_eq!(metric(&r.outcome, "feet_off_floor_time_s"), off);
-    // With pinned feet (the paper's eq. 1) the floor may pull: the stop does not apply.
+    // With pinned feet (the paper's eq. 1) the floor may pull: no event, so no stop and no fall
+    // decided by it.
     m.set_param("outcome.stop_at_feet_off_floor", 1.0).unwrap();
     m.set_param("foot.cop_limit", 0.0).unwrap();
-    assert_ne!(simulate(&Engine::new(m), Some(3.0), false).outcome.stop, StopReason::FeetOffFloor);
+    let pinned = simulate(&Engine::new(m), Some(3.0), false).outcome;
+    assert_ne!(pinned.stop, StopReason::FeetOffFloor);
+    assert!(metric(&pinned, "feet_off_floor_time_s").is_nan());
 }
 
 #[test]
