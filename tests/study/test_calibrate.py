@@ -381,3 +381,15 @@ def test_the_objective_is_blind_to_the_feet_off_floor_stop(model: synstand.Model
     on = rule.calibrate(start, TINY)
     off = rule.calibrate(start.replace({"outcome.stop_at_feet_off_floor": False}), TINY)
     assert on.cost == off.cost and on.values == off.values
+
+
+def test_the_objective_is_blind_to_the_fallen_onto_chair_stop(model: synstand.Model) -> None:
+    """The rule's runs go on past a decided fall landing against the chair (engine 0.16's stop;
+    docs/calibration.md H46): a start that falls backward onto the chair gives the same search with
+    the stop on (the default) as with it off. Were the stop left on in the search, its shorter
+    failing runs would cost less effort, and the two would differ (checked)."""
+    start = model.replace({"synergy.2.amplitude_scale": 0.6})
+    assert synstand.simulate(start, record=False).outcome.stop_reason == "fallen_onto_chair"
+    on = rule.calibrate(start, TINY)
+    off = rule.calibrate(start.replace({"outcome.stop_at_fallen_onto_chair": False}), TINY)
+    assert on.cost == off.cost and on.values == off.values

@@ -6,9 +6,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import synstand
+from synstand import _core
+from synstand.sweep.store import METRICS, STOP_REASONS
 
 #: The shifts whose knee swings back against the face (engine 0.10: 8–11 cm deep at 10 kN/m; engine
 #: 0.12: 1.25–1.33 cm at 300 kN/m; engine 0.13: 0.93–1.11 cm at -150 … -75 ms, +150 ms stands).
@@ -33,18 +36,34 @@ def test_a_stiff_face_keeps_the_knee_out_of_the_chair() -> None:
     assert any(v > 0.0 for v in depths.values()), depths
 
 
+def test_the_default_keeps_the_knee_out_of_the_chair_along_d3() -> None:
+    """Issue 11 item 4 on the default model, the whole δ3 line (−200 … +200 ms by 1 ms, 10 s): no
+    knee more than 1 cm inside the chair (engine 0.15: 1.11 cm at +13 ms, a later fall whose knee
+    hit the face with 4.2 kN; engine 0.16 ends a decided fall where it lands against the chair,
+    `outcome.stop_at_fallen_onto_chair`), and some knees reach it (the test checks something)."""
+    model = synstand.Model.default()
+    shifts = np.round(np.arange(-0.2, 0.2005, 0.001), 3)
+    line = [(["synergy.3.onset_shift_s"], shifts[:, None])]
+    r = _core.SweepEngine(model.core, line, 10.0, 2).run(0, len(shifts))
+    depth = r["metrics"][:, METRICS.index("max_knee_chair_depth_m")]
+    assert depth.max() <= 0.01, (shifts[depth.argmax()], depth.max())
+    assert (depth > 0.005).sum() > 10, depth.max()
+    landed = r["stop_reason"] == STOP_REASONS.index("fallen_onto_chair")
+    assert 0.013 in shifts[landed]
+
+
 @pytest.mark.xfail(
     strict=True,
     reason=(
-        "known gap (issue 11 item 4, docs/calibration.md H23, H31, H32, H38): the 300 kN/m face "
-        "holds the knee within 1.11 cm on engines 0.14-0.15 (δ3 = +13 ms, the deepest of a 1 ms scan "
-        "over ±200 ms; engine 0.13: 1.11 cm at -118 ms, impacts of up to 3.9 kN; engine 0.12: "
-        "1.33 cm, 4.7 kN); engine 0.11's 10 kN/m face let it sink 10.3 cm; over the bundled sweeps "
-        "(engine 0.15) up to 3.36 cm, in runs that fail or fall"
+        "known gap (issue 11 item 4, docs/results.md): in the bundled grids' failed rises the "
+        "300 kN/m face holds knees that push back on it with 3-4.4 kN 1-2.5 cm deep before any "
+        "fall is decided (engine 0.16: 2,454 runs > 1 cm, none of which stays up); onset_d1_d3's "
+        "point 6024 (δ1 +170 ms, δ3 -50 ms) rises off its shins behind the heels and falls back "
+        "over the chair, 1.36 cm deep"
     ),
 )
-def test_the_default_keeps_the_knee_out_of_the_chair() -> None:
-    """Issue 11 item 4 on the default model: no knee more than 1 cm inside the chair (at the
-    shifts above and at the deepest of a 1 ms δ3 scan, +13 ms)."""
-    depths = _depths(synstand.Model.default(), (*SHIFTS_S, 0.013))
-    assert max(depths.values()) <= 0.01, depths
+def test_a_rise_off_the_shins_keeps_the_knee_out_of_the_chair() -> None:
+    """Issue 11 item 4 where the knee pushes on the face before any fall is decided."""
+    model = synstand.Model.default()
+    o = synstand.simulate(model, onset_shifts_s={1: 0.17, 3: -0.05}, duration_s=3.0, record=False).outcome
+    assert o.metrics["max_knee_chair_depth_m"] <= 0.01, o.metrics["max_knee_chair_depth_m"]

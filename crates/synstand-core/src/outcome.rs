@@ -66,6 +66,9 @@ pub enum StopReason {
     /// The feet would leave the floor while the body goes over their toes
     /// (`outcome.stop_at_feet_off_floor`, `Tracker::feet_off_floor`).
     FeetOffFloor,
+    /// The knee inside the chair after the fall was decided (`outcome.stop_at_fallen_onto_chair`,
+    /// `Tracker::fallen_onto_chair`).
+    FallenOntoChair,
 }
 
 impl StopReason {
@@ -79,9 +82,10 @@ impl StopReason {
             StopReason::Success => "success",
             StopReason::Still => "still",
             StopReason::FeetOffFloor => "feet_off_floor",
+            StopReason::FallenOntoChair => "fallen_onto_chair",
         }
     }
-    pub const ALL: [StopReason; 8] = [
+    pub const ALL: [StopReason; 9] = [
         StopReason::Horizon,
         StopReason::Diverged,
         StopReason::BodyContact,
@@ -90,6 +94,7 @@ impl StopReason {
         StopReason::Success,
         StopReason::Still,
         StopReason::FeetOffFloor,
+        StopReason::FallenOntoChair,
     ];
 }
 
@@ -209,8 +214,10 @@ pub const METRIC_NAMES: [&str; N_METRICS] = [
     // The knee's deepest point inside the chair through the block's nearest surface (the front
     // face or the seat's top), the whole run (`chair::knee_chair_depth`).
     "max_knee_chair_depth_m",
+    // When the knee was first inside the chair after the fall was decided (`Tracker::fallen_onto_chair`).
+    "fallen_onto_chair_time_s",
 ];
-pub const N_METRICS: usize = 58;
+pub const N_METRICS: usize = 59;
 
 /// How long the CoM must fall outward and downward after an exit for `Tracker::unrecoverable`.
 /// Engine 0.10's recovering runs of the bundled sweeps fall out and down for up to 132 ms before
@@ -304,6 +311,8 @@ pub struct Tracker {
     /// When the floor first had to pull the feet down while the CoM was beyond the toes after an
     /// exit or a later fall ([`Tracker::feet_off_floor`]).
     feet_off_floor: Option<f64>,
+    /// When [`Tracker::fallen_onto_chair`] first held.
+    fallen_onto_chair: Option<f64>,
 }
 
 impl Tracker {
@@ -355,6 +364,7 @@ impl Tracker {
             fall_decided_s: None,
             still_since: None,
             feet_off_floor: None,
+            fallen_onto_chair: None,
         }
     }
 
@@ -442,6 +452,11 @@ impl Tracker {
             if self.success.is_none() {
                 self.fall_decided_s.get_or_insert(s.t);
             }
+        }
+        // A body whose fall is decided (before success or after it) with its knee inside the
+        // chair's block: it has fallen back against the chair.
+        if self.fallen_onto_chair.is_none() && (self.fall_decided_s.is_some() || self.later_fall.is_some()) && s.knee_chair_depth_m > 0.0 {
+            self.fallen_onto_chair = Some(s.t);
         }
 
         for (k, tau) in [s.torque_muscle, s.torque_postural, s.torque_impedance, s.torque_intrinsic].iter().enumerate() {
@@ -546,6 +561,20 @@ impl Tracker {
     /// fall: 15 such runs of the bundled sweeps come back over the feet and stand.
     pub fn feet_off_floor(&self) -> bool {
         self.feet_off_floor.is_some()
+    }
+
+    /// The knee is inside the chair's block (`chair::knee_chair_depth` > 0) after the fall is
+    /// decided: a later fall after success, or an exit before it that cannot recover
+    /// (`unrecoverable`) or whose feet left the floor. The body has fallen back against the
+    /// chair. The face's penalty law (chair.rs) is a contact for a knee that rests or pushes on
+    /// it; a falling body lands on it with the momentum of the whole body behind the shank
+    /// (engine 0.15, δ3 = +13 ms: fallen backward at 2.31 s, the knee hits the face with 4.2 kN
+    /// at 3.08 s and sinks 1.11 cm, the deepest of the δ3 line). The landing itself is not
+    /// modelled, so the run ends at its first sample, with its outcome decided as the early
+    /// stop decides it (`settled`, `unrecoverable`, `feet_off_floor`). Tested on the bundled
+    /// sweeps: no run changes label, strategy or stays_up when it ends there (docs/sweeps.md).
+    pub fn fallen_onto_chair(&self) -> bool {
+        self.fallen_onto_chair.is_some()
     }
 
     /// The opt-in early stops of issue 15 that apply now, if any (checked after every step).
@@ -681,6 +710,7 @@ impl Tracker {
         m[55] = self.max_knee_face_depth;
         m[56] = self.feet_off_floor.unwrap_or(nan);
         m[57] = self.max_knee_chair_depth;
+        m[58] = self.fallen_onto_chair.unwrap_or(nan);
         Outcome {
             label,
             strategy,
@@ -806,6 +836,58 @@ mod tests {
         let mut gone = track_floor(behind, pull, 0.3);
         gone.mark_diverged();
         assert_eq!(gone.label(), Label::Diverged);
+    }
+
+    /// `track` with the knee `knee_depth_m(t)` inside the chair's block.
+    fn track_knee(path: impl Fn(f64) -> (f64, f64), knee_depth_m: impl Fn(f64) -> f64, until_s: f64) -> Tracker {
+        let m = Model::default();
+        let mut tr = Tracker::new(m.outcome, m.chair.height_m);
+        for i in 0..=(until_s / 1e-3).round() as usize {
+            let t = i as f64 * 1e-3;
+            let (x, y) = path(t);
+            let chair_fy = if t < 0.1 { 100.0 } else { 0.0 };
+            let depth = knee_depth_m(t);
+            let sample = Sample { t, com: Vec2::new(x, y), chair_fy, knee_chair_depth_m: depth, ..Default::default() };
+            tr.push(&sample);
+        }
+        tr
+    }
+
+    #[test]
+    fn a_knee_in_the_chair_after_a_decided_fall_is_a_landing() {
+        // Out behind the heels (x_min = −0.1 m) at 0.2 s, away and down from the next step:
+        // decided at 0.451 s (the 0.25 s hold); the knee enters the chair at 0.6 s.
+        let back = |t: f64| if t < 0.2 { (0.0, 0.8) } else { (-0.11 - (t - 0.2), 0.8 - (t - 0.2)) };
+        let knee = |t: f64| if t < 0.6 { 0.0 } else { 1e-3 };
+        let tr = track_knee(back, knee, 0.7);
+        assert!(tr.unrecoverable() && tr.fallen_onto_chair());
+        assert_eq!(tr.finish().metric("fallen_onto_chair_time_s"), Some(0.6));
+        assert_eq!(tr.label(), Label::FellBackward);
+        // A knee in the chair before the fall is decided is a seated or rising knee: not yet.
+        let early = |t: f64| if t < 0.3 { 0.0 } else { 1e-3 };
+        let tr = track_knee(back, early, 0.4);
+        assert!(!tr.unrecoverable() && !tr.fallen_onto_chair());
+        // … and it counts once the fall is decided.
+        assert_eq!(track_knee(back, early, 0.5).finish().metric("fallen_onto_chair_time_s"), Some(0.451));
+        // A body that never falls never lands, whatever its knee does.
+        assert!(!track_knee(|_| (0.0, 0.8), |_| 1e-3, 1.0).fallen_onto_chair());
+    }
+
+    #[test]
+    fn a_knee_in_the_chair_after_a_later_fall_is_a_landing() {
+        // Up at η over the feet at 0.3 s (success), out behind the heels at 0.5 s (a later fall),
+        // the knee in the chair from 0.55 s.
+        let path = |t: f64| match t {
+            t if t < 0.3 => (0.0, 0.8),
+            t if t < 0.5 => (0.0, 1.05),
+            t => (-0.11 - (t - 0.5), 1.05 - (t - 0.5)),
+        };
+        let knee = |t: f64| if t < 0.55 { 0.0 } else { 1e-3 };
+        let tr = track_knee(path, knee, 0.6);
+        assert!(tr.fallen_onto_chair());
+        let o = tr.finish();
+        assert_eq!((o.label, o.stays_up, o.fall_direction), (Label::StoodUp, false, "backward"));
+        assert_eq!(o.metric("fallen_onto_chair_time_s"), Some(0.55));
     }
 
     #[test]

@@ -344,6 +344,12 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
                     tracker.mark_stop(StopReason::FeetOffFloor);
                     break;
                 }
+                if m.outcome.stop_at_fallen_onto_chair && tracker.fallen_onto_chair() {
+                    // A decided fall lands against the chair (outcome.rs): contact the face's
+                    // law is not built for. The run ends here, the time recorded.
+                    tracker.mark_stop(StopReason::FallenOntoChair);
+                    break;
+                }
                 if m.outcome.early_stop && tracker.settled() {
                     tracker.mark_stop(StopReason::LaterFall);
                     break;

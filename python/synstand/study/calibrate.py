@@ -458,11 +458,18 @@ def _search(
 ) -> Result:
     """One CMA-ES search of the rule, seed `s.seed`."""
     # The objective is the one the shipped sets were derived with (engine <= 0.14): a run goes on
-    # past its feet leaving the floor over the toes. That stop (engine 0.15) ends only runs that
-    # have already failed, so it cannot change which candidate stands, but it shortens them and
-    # with them the whole-run terms (effort, floor pull) that rank failures against each other,
-    # and CMA-ES's path follows the ranking (docs/calibration.md H44, H45).
-    base = model.replace({"outcome.early_stop": True, "outcome.stop_at_feet_off_floor": False})
+    # past its feet leaving the floor over the toes (engine 0.15's stop) and past a decided fall
+    # landing against the chair (engine 0.16's). Those stops end only runs that have already
+    # failed, so they cannot change which candidate stands, but they shorten them and with them
+    # the whole-run terms (effort, floor pull) that rank failures against each other, and CMA-ES's
+    # path follows the ranking (docs/calibration.md H44, H45).
+    base = model.replace(
+        {
+            "outcome.early_stop": True,
+            "outcome.stop_at_feet_off_floor": False,
+            "outcome.stop_at_fallen_onto_chair": False,
+        }
+    )
     genome = Genome(base)
     scen = scenarios(base, s)
     n_bodies = len(s.ensemble)

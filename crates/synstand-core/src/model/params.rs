@@ -18,7 +18,7 @@ pub struct ParamInfo {
 
 /// The boolean switches, addressable as 0/1 (so that sweeps can toggle them): the one list,
 /// exported to Python as `synstand._core.SWITCH_PATHS`.
-pub const SWITCH_PATHS: [&str; 20] = [
+pub const SWITCH_PATHS: [&str; 21] = [
     "chair.enabled",
     "postural.enabled",
     "postural.anti_windup",
@@ -39,6 +39,7 @@ pub const SWITCH_PATHS: [&str; 20] = [
     "stance.nonlinear_advance",
     "outcome.stop_when_still",
     "outcome.stop_at_feet_off_floor",
+    "outcome.stop_at_fallen_onto_chair",
 ];
 
 /// A parameter value of any kind: a number, a boolean switch or a text choice.
@@ -228,7 +229,7 @@ impl Model {
 
     /// The boolean switches in [`SWITCH_PATHS`] order, each with its field.
     fn switches(&mut self) -> [(&'static str, &mut bool); SWITCH_PATHS.len()] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v, w, x] = SWITCH_PATHS;
+        let [a, b, c, d, e, f, g, h, i, j, k, l, n, o, p, r, u, v, w, x, y] = SWITCH_PATHS;
         [
             (a, &mut self.chair.enabled),
             (b, &mut self.postural.enabled),
@@ -250,6 +251,7 @@ impl Model {
             (v, &mut self.stance.nonlinear_advance),
             (w, &mut self.outcome.stop_when_still),
             (x, &mut self.outcome.stop_at_feet_off_floor),
+            (y, &mut self.outcome.stop_at_fallen_onto_chair),
         ]
     }
 

@@ -367,6 +367,11 @@ pub struct OutcomeCriteria {
     /// (`outcome::Tracker::feet_off_floor`; with `foot.cop_limit` only: pinned feet may be pulled).
     #[serde(default)]
     pub stop_at_feet_off_floor: bool,
+    /// End the run when the knee is inside the chair's block after the fall is decided
+    /// (`outcome::Tracker::fallen_onto_chair`): a fallen body landing against the chair, an
+    /// impact the knee's face contact (chair.rs) is not built to hold.
+    #[serde(default)]
+    pub stop_at_fallen_onto_chair: bool,
     /// Issue 15: end the run after a first exit from the support area before success once no
     /// recovery is possible (`outcome::Tracker::unrecoverable`, proven on the bundled sweeps).
     #[serde(default)]

@@ -230,6 +230,8 @@ fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
         let mut m = Model::variant("pinned_feet").unwrap();
         m.set_param("synergy.3.onset_shift_s", -0.2).unwrap();
         m.set_param("outcome.seat_depth_limit_m", limit_m).unwrap();
+        // (Its knee lands against the chair's face first, which engine 0.16's stop would end.)
+        m.set_param("outcome.stop_at_fallen_onto_chair", 0.0).unwrap();
         let (c, chain) = (m.chair, Chain::new(&m));
         let r = simulate(&Engine::new(m), None, true);
         let tr = r.trajectory.unwrap();

@@ -11,7 +11,7 @@ use synstand_core::sim::{simulate, Trajectory};
 use synstand_core::skeletal::Vec4;
 
 /// The pinned fingerprint (see the module doc for when to change it).
-const PINNED: &str = "6432d0ff51e5cf4196169293cc6fa6d8bf0271b147151f4b81578d9f87e90548";
+const PINNED: &str = "bd3bb535933aee7bf7b89deafc0006106f86934ebd3d4b756abeae05d0c23eb5";
 
 fn push_f64s(bytes: &mut Vec<u8>, xs: &[f64]) {
     for x in xs {

@@ -271,6 +271,28 @@ fn a_body_thrown_over_its_toes_ends_when_its_feet_would_leave_the_floor() {
 }
 
 #[test]
+fn a_fall_that_lands_against_the_chair_ends_there() {
+    // The default at δ3 = +13 ms (engine 0.15): it stands up by momentum, sinks below the
+    // collapse height at 2.31 s (a later fall, "down"), goes back towards the chair, and its knee
+    // hits the chair's front face at 3.08 s with 4.2 kN, 1.11 cm deep (the deepest knee of a 1 ms
+    // δ3 line over ±200 ms).
+    let mut m = Model::default();
+    m.set_param("synergy.3.onset_shift_s", 0.013).unwrap();
+    let r = simulate(&Engine::new(m.clone()), Some(10.0), false).outcome;
+    assert_eq!((r.label, r.stays_up, r.fall_direction, r.stop), (Label::StoodUp, false, "down", StopReason::FallenOntoChair));
+    let (fall, landing, end) = (metric(&r, "fall_time_s"), metric(&r, "fallen_onto_chair_time_s"), metric(&r, "end_time_s"));
+    assert!(fall < landing && landing == end, "fall {fall} s, landing {landing} s, end {end} s");
+    let depth = metric(&r, "max_knee_chair_depth_m");
+    assert!(depth > 0.0 && depth <= 0.01, "the knee {depth} m inside the chair");
+    // Without the stop the same run goes on into the chair, with the same outcome.
+    m.set_param("outcome.stop_at_fallen_onto_chair", 0.0).unwrap();
+    let on = simulate(&Engine::new(m), Some(10.0), false).outcome;
+    assert_eq!((on.label, on.strategy, on.stays_up), (r.label, r.strategy, r.stays_up));
+    assert_eq!(metric(&on, "fallen_onto_chair_time_s"), landing);
+    assert!(metric(&on, "max_knee_chair_depth_m") > 0.01 && metric(&on, "end_time_s") > end);
+}
+
+#[test]
 fn early_stop_ends_a_settled_run() {
     // A passive body standing with a slight forward lean, no chair: the CoM starts over the
     // feet above η (success at t = 0), then the chain buckles or topples (a later fall), after
