@@ -568,10 +568,10 @@ impl Tracker {
     /// (`unrecoverable`) or whose feet left the floor. The body has fallen back against the
     /// chair. The face's penalty law (chair.rs) is a contact for a knee that rests or pushes on
     /// it; a falling body lands on it with the momentum of the whole body behind the shank
-    /// (engine 0.15, δ3 = +13 ms: fallen backward at 2.31 s, the knee hits the face with 4.2 kN
-    /// at 3.08 s and sinks 1.11 cm, the deepest of the δ3 line). The landing itself is not
-    /// modelled, so the run ends at its first sample, with its outcome decided as the early
-    /// stop decides it (`settled`, `unrecoverable`, `feet_off_floor`). Tested on the bundled
+    /// (engine 0.15, δ3 = +13 ms: below the collapse height at 2.31 s, the knee hits the face
+    /// with 4.2 kN at 3.08 s and sinks 1.11 cm, the deepest of the δ3 line). The face's law is
+    /// no model of that impact, so the run ends at its first sample, with its outcome decided as
+    /// the early stop decides it (`settled`, `unrecoverable`, `feet_off_floor`). Tested on the bundled
     /// sweeps: no run changes label, strategy or stays_up when it ends there (docs/sweeps.md).
     pub fn fallen_onto_chair(&self) -> bool {
         self.fallen_onto_chair.is_some()
