@@ -81,7 +81,8 @@ class Outcome:
     fall_direction: str  # forward | backward | down | "" (after success; not part of the label)
     metrics: dict[str, float] = field(default_factory=dict)
     #: Why the run ended (`_core.STOP_REASONS`): horizon | diverged | body_contact | later_fall |
-    #: unrecoverable_exit | success | still | feet_off_floor; its time is metrics["end_time_s"].
+    #: unrecoverable_exit | success | still | feet_off_floor | fallen_onto_chair; its time is
+    #: metrics["end_time_s"].
     stop_reason: str = "horizon"
 
     @classmethod

@@ -128,6 +128,18 @@ def test_simulate_writes_recording_and_parquet(tmp_path, capsys, monkeypatch):
     assert static_value(e["/world/chair"], "LineStrips2D:strips")[0][0][1] == pytest.approx(0.5)
 
 
+def test_simulate_says_why_and_when_the_run_ended(capsys, monkeypatch):
+    """A run that ends early says so: δ3 = +13 ms stands, falls, and ends where its knee lands
+    against the chair (engine 0.16); the one at the horizon says horizon."""
+    code, out, err = run_cli(["simulate", "--shift", "3=0.013"], capsys, monkeypatch)
+    assert code == 0, err
+    o = synstand.simulate(synstand.Model.default(), onset_shifts_s={3: 0.013}, record=False).outcome
+    assert o.stop_reason == "fallen_onto_chair"
+    assert f"ended     fallen_onto_chair at {o.metrics['end_time_s']:.3f} s" in out
+    code, out, err = run_cli(["simulate", "--duration", "1.0"], capsys, monkeypatch)
+    assert code == 0 and "ended     horizon at 1.000 s" in out, (out, err)
+
+
 @pytest.mark.parametrize(
     "args, message",
     [

@@ -186,6 +186,8 @@ def simulate_cmd(
         f"stays_up  {str(o.stays_up).lower()}"
         + (f"  (later fall: {o.fall_direction})" if o.fall_direction else "")
     )
+    # Why and when the run ended (`_core.STOP_REASONS`): a fall that ends the run early says so.
+    click.echo(f"ended     {o.stop_reason} at {o.metrics['end_time_s']:.3f} s")
     for k in (
         "seat_off_time_s",
         "com_x_at_seat_off_m",
