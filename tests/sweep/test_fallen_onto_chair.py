@@ -5,7 +5,9 @@ docs/sweeps.md), and that keeps every run's outcome class.
 Each bundled sweep runs on a strided subset of its points (about 300) at its own horizon with the
 stop off and on: label, strategy and stays_up must be equal, the event's time must be the same
 both ways, the event must happen in some runs of the grids (else the test proves nothing), and a
-run that lands ends there, no deeper than 1 cm. `tools/stop_scan.py` runs whole sweeps.
+run that lands ends there. (How deep its knee got is not asserted: over the full grids 2 of the
+1,197 landings had it deeper than 1 cm before the fall was decided, docs/sweeps.md.)
+`tools/stop_scan.py` runs whole sweeps.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ SWEEPS = sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml"))
 POINTS_PER_SWEEP = 300
 EVENT = METRICS.index("fallen_onto_chair_time_s")
 END = METRICS.index("end_time_s")
-DEPTH = METRICS.index("max_knee_chair_depth_m")
 
 
 def _run(spec, stop: bool, idx: np.ndarray) -> dict:
@@ -45,6 +46,5 @@ def test_the_stop_keeps_every_class_and_ends_the_landings(path: Path) -> None:
     assert np.all(stops[event] == "fallen_onto_chair"), path.stem
     assert not np.any(stops[~event] == "fallen_onto_chair"), path.stem
     np.testing.assert_array_equal(on["metrics"][event, END], on["metrics"][event, EVENT])
-    assert np.all(on["metrics"][event, DEPTH] <= 0.01), path.stem
     if len(idx) >= 100:
         assert event.any(), path.stem
