@@ -1,6 +1,6 @@
 """What a stop (or any parameter change) does to the bundled sweeps: classes, the knee in the chair, time.
 
-    python tools/stop_scan.py sweeps/*.toml --set outcome.stop_at_slump=1 [--set P=V …]
+    python tools/stop_scan.py sweeps/*.toml --set outcome.stop_at_fallen_onto_chair=0 [--set P=V …]
         [--stride K] [--threads N]
 
 Runs every K-th point of each spec at its own horizon twice, as the spec gives it and with the
