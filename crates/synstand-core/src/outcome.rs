@@ -737,13 +737,19 @@ mod tests {
 
     /// A CoM path sampled every 1 ms: seated (chair force), then off the seat along `path`.
     fn track(path: impl Fn(f64) -> (f64, f64), until_s: f64) -> Tracker {
+        track_with(path, |_, s| s, until_s)
+    }
+
+    /// `track` with each sample's other fields set by `more(t, sample)`.
+    fn track_with(path: impl Fn(f64) -> (f64, f64), more: impl Fn(f64, Sample) -> Sample, until_s: f64) -> Tracker {
         let m = Model::default();
         let mut tr = Tracker::new(m.outcome, m.chair.height_m);
         let n = (until_s / 1e-3).round() as usize;
         for i in 0..=n {
             let t = i as f64 * 1e-3;
             let (x, y) = path(t);
-            tr.push(&Sample { t, com: Vec2::new(x, y), chair_fy: if t < 0.1 { 100.0 } else { 0.0 }, ..Default::default() });
+            let chair_fy = if t < 0.1 { 100.0 } else { 0.0 };
+            tr.push(&more(t, Sample { t, com: Vec2::new(x, y), chair_fy, ..Default::default() }));
         }
         tr
     }
@@ -793,18 +799,9 @@ mod tests {
         assert!(!track(wobble, 1.0).unrecoverable());
     }
 
-    /// `track` with the floor's vertical reaction `floor_fy(t)` (N).
+    /// `track` with the floor's vertical reaction `floor_fy(t)` (N), the feet standing on it.
     fn track_floor(path: impl Fn(f64) -> (f64, f64), floor_fy: impl Fn(f64) -> f64, until_s: f64) -> Tracker {
-        let m = Model::default();
-        let mut tr = Tracker::new(m.outcome, m.chair.height_m);
-        for i in 0..=(until_s / 1e-3).round() as usize {
-            let t = i as f64 * 1e-3;
-            let (x, y) = path(t);
-            let chair_fy = if t < 0.1 { 100.0 } else { 0.0 };
-            let sample = Sample { t, com: Vec2::new(x, y), chair_fy, floor_fy: floor_fy(t), feet_stand: true, ..Default::default() };
-            tr.push(&sample);
-        }
-        tr
+        track_with(path, |t, s| Sample { floor_fy: floor_fy(t), feet_stand: true, ..s }, until_s)
     }
 
     #[test]
@@ -840,17 +837,7 @@ mod tests {
 
     /// `track` with the knee `knee_depth_m(t)` inside the chair's block.
     fn track_knee(path: impl Fn(f64) -> (f64, f64), knee_depth_m: impl Fn(f64) -> f64, until_s: f64) -> Tracker {
-        let m = Model::default();
-        let mut tr = Tracker::new(m.outcome, m.chair.height_m);
-        for i in 0..=(until_s / 1e-3).round() as usize {
-            let t = i as f64 * 1e-3;
-            let (x, y) = path(t);
-            let chair_fy = if t < 0.1 { 100.0 } else { 0.0 };
-            let depth = knee_depth_m(t);
-            let sample = Sample { t, com: Vec2::new(x, y), chair_fy, knee_chair_depth_m: depth, ..Default::default() };
-            tr.push(&sample);
-        }
-        tr
+        track_with(path, |t, s| Sample { knee_chair_depth_m: knee_depth_m(t), ..s }, until_s)
     }
 
     #[test]
