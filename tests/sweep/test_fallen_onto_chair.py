@@ -17,34 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synstand import _core
-from synstand.sweep import load_spec
-from synstand.sweep.store import METRICS, STOP_REASONS
-
-SWEEPS = sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml"))
-POINTS_PER_SWEEP = 300
-EVENT = METRICS.index("fallen_onto_chair_time_s")
-END = METRICS.index("end_time_s")
-
-
-def _run(spec, stop: bool, idx: np.ndarray) -> dict:
-    m = spec.model().replace({"outcome.stop_at_fallen_onto_chair": stop})
-    return _core.SweepEngine(m.core, spec.blocks, spec.duration_s, 2).run_indices(idx)
+from synstand.sweep.store import METRICS
+from tests.sweep.stop_checks import SWEEPS, check_stop
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
 def test_the_stop_keeps_every_class_and_ends_the_landings(path: Path) -> None:
-    spec = load_spec(path)
-    idx = np.arange(0, spec.n_points, max(1, spec.n_points // POINTS_PER_SWEEP), dtype=np.uint64)
-    off, on = _run(spec, False, idx), _run(spec, True, idx)
-    for k in ("label", "strategy", "stays_up"):
-        np.testing.assert_array_equal(on[k], off[k], err_msg=f"{path.stem}: {k}")
-    event = np.isfinite(off["metrics"][:, EVENT])
-    np.testing.assert_array_equal(on["metrics"][:, EVENT], off["metrics"][:, EVENT])
-    stops = np.array(STOP_REASONS)[on["stop_reason"]]
-    assert np.all(stops[event] == "fallen_onto_chair"), path.stem
-    assert not np.any(stops[~event] == "fallen_onto_chair"), path.stem
-    np.testing.assert_array_equal(on["metrics"][event, END], on["metrics"][event, EVENT])
-    if len(idx) >= 100:
-        assert event.any(), path.stem
+    _, on, landed = check_stop(
+        path, "outcome.stop_at_fallen_onto_chair", "fallen_onto_chair_time_s", "fallen_onto_chair"
+    )
+    event, end = METRICS.index("fallen_onto_chair_time_s"), METRICS.index("end_time_s")
+    np.testing.assert_array_equal(on["metrics"][landed, end], on["metrics"][landed, event])

@@ -4,7 +4,7 @@
 Each bundled sweep runs on a strided subset of its points (about 300) at its own horizon with the
 stop off and on: label, strategy and stays_up must be equal, the event must happen in some runs
 of the grids (else the test proves nothing), and with the stop no run that went over its toes
-ends `diverged`. `tools/feet_off_floor_scan.py` runs whole sweeps.
+ends `diverged` (tests/sweep/stop_checks.py). `tools/feet_off_floor_scan.py` runs whole sweeps.
 """
 
 from __future__ import annotations
@@ -15,34 +15,17 @@ import numpy as np
 import pytest
 
 from synstand import _core
-from synstand.sweep import load_spec
 from synstand.sweep.store import METRICS, STOP_REASONS
+from tests.sweep.stop_checks import SWEEPS, check_stop, run_with
 
-SWEEPS = sorted((Path(__file__).parents[2] / "sweeps").glob("*.toml"))
-POINTS_PER_SWEEP = 300
+SWITCH = "outcome.stop_at_feet_off_floor"
 EVENT = METRICS.index("feet_off_floor_time_s")
-
-
-def _run(spec, stop: bool, idx: np.ndarray) -> dict:
-    m = spec.model().replace({"outcome.stop_at_feet_off_floor": stop})
-    return _core.SweepEngine(m.core, spec.blocks, spec.duration_s, 2).run_indices(idx)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
 def test_the_stop_keeps_every_class_and_ends_the_runaways(path: Path) -> None:
-    spec = load_spec(path)
-    idx = np.arange(0, spec.n_points, max(1, spec.n_points // POINTS_PER_SWEEP), dtype=np.uint64)
-    off, on = _run(spec, False, idx), _run(spec, True, idx)
-    for k in ("label", "strategy", "stays_up"):
-        np.testing.assert_array_equal(on[k], off[k], err_msg=f"{path.stem}: {k}")
-    event = np.isfinite(off["metrics"][:, EVENT])
-    np.testing.assert_array_equal(on["metrics"][:, EVENT], off["metrics"][:, EVENT])
-    stops = np.array(STOP_REASONS)[on["stop_reason"]]
-    assert np.all(stops[event] == "feet_off_floor"), path.stem
-    assert not np.any(stops[~event] == "feet_off_floor"), path.stem
-    if len(idx) >= 100:
-        assert event.any(), path.stem
+    off, _, event = check_stop(path, SWITCH, "feet_off_floor_time_s", "feet_off_floor")
     # A run that ran away after the event is labelled by its fall even without the stop.
     ran_away = event & (np.array(STOP_REASONS)[off["stop_reason"]] == "diverged")
     assert not np.any(off["label"][ran_away] == _core.LABEL_NAMES.index("diverged")), path.stem
@@ -52,8 +35,8 @@ def test_a_pull_behind_the_heels_is_not_a_fall() -> None:
     """Point 7139 of onset_amplitude_s2_s3 (engine 0.15): the CoM leaves behind the heels at
     1.50 s, the floor pulls the feet (up to 223 N), and the body comes back over them, stands at
     1.74 s and stays up to 3 s. The stop watches the toes only (docs/sweeps.md)."""
-    spec = load_spec(next(p for p in SWEEPS if p.stem == "onset_amplitude_s2_s3"))
-    r = _run(spec, True, np.array([7139], dtype=np.uint64))
+    path = next(p for p in SWEEPS if p.stem == "onset_amplitude_s2_s3")
+    r = run_with(path, SWITCH, True, np.array([7139], dtype=np.uint64))
     assert r["metrics"][0, METRICS.index("floor_min_force_y_n")] < 0.0
     assert np.isfinite(r["metrics"][0, METRICS.index("exit_time_s")])
     assert _core.LABEL_NAMES[r["label"][0]] == "stood_up" and bool(r["stays_up"][0])
