@@ -6,8 +6,9 @@
 Runs every K-th point of each spec at its own horizon twice, as the spec gives it and with the
 changes, and prints per spec: points, runs whose label, strategy or stays_up differ (a stop is kept
 only if this is 0), the knee's deepest point inside the chair (`max_knee_chair_depth_m`) and the
-runs deeper than 1 cm, both ways, the stop reasons that the changes add, and the simulated seconds
-of both (docs/sweeps.md, "A fall that lands against the chair").
+runs deeper than 1 cm, both ways, the stop reasons that the changes add, the runs that end
+`diverged`, both ways, and the simulated seconds of both (docs/sweeps.md, "The feet leaving the
+floor" with `--set outcome.stop_at_feet_off_floor=0`, "A fall that lands against the chair").
 """
 
 from __future__ import annotations
@@ -36,11 +37,12 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
     depth, end = METRICS.index("max_knee_chair_depth_m"), METRICS.index("end_time_s")
+    diverged = STOP_REASONS.index("diverged")
     print(
         "| spec | points | classes differing | knee depth max (cm), off / on | > 1 cm, off / on "
-        "| stops added | simulated s, off / on | saved |"
+        "| stops added | diverged, off / on | simulated s, off / on | saved |"
     )
-    print("|---|---:|---:|---:|---:|---|---:|---:|")
+    print("|---|---:|---:|---:|---:|---|---:|---:|---:|")
     for path in a.specs:
         spec = load_spec(path)
         idx = np.arange(0, spec.n_points, a.stride, dtype=np.uint64)
@@ -55,11 +57,12 @@ def main() -> None:
         changed = off["stop_reason"] != on["stop_reason"]
         added = Counter(STOP_REASONS[i] for i in on["stop_reason"][changed])
         t_off, t_on = (float(r["metrics"][:, end].sum()) for r in (off, on))
+        n_div = [int((r["stop_reason"] == diverged).sum()) for r in (off, on)]
         print(
             f"| {spec.name} | {len(idx)} | {int(differ.sum())} | "
             f"{100 * d_off.max():.2f} / {100 * d_on.max():.2f} | "
             f"{int((d_off > 0.01).sum())} / {int((d_on > 0.01).sum())} | "
-            f"{', '.join(f'{k} {v}' for k, v in sorted(added.items()))} | "
+            f"{', '.join(f'{k} {v}' for k, v in sorted(added.items()))} | {n_div[0]} / {n_div[1]} | "
             f"{t_off:,.0f} / {t_on:,.0f} | {1 - t_on / t_off:.1%} |",
             flush=True,
         )

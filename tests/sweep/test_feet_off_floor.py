@@ -4,7 +4,8 @@
 Each bundled sweep runs on a strided subset of its points (about 300) at its own horizon with the
 stop off and on: label, strategy and stays_up must be equal, the event must happen in some runs
 of the grids (else the test proves nothing), and with the stop no run that went over its toes
-ends `diverged` (tests/sweep/stop_checks.py). `tools/feet_off_floor_scan.py` runs whole sweeps.
+ends `diverged` (tests/sweep/stop_checks.py). `tools/stop_scan.py --set
+outcome.stop_at_feet_off_floor=0` runs whole sweeps.
 """
 
 from __future__ import annotations
