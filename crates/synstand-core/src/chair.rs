@@ -92,7 +92,15 @@ fn knee_contact(c: &Chair, chain: &Chain, k: &Kinematics) -> Option<(Vec4, f64)>
     let knee = knee_in_block(c, chain, k)?;
     let l0 = chain.length[0];
     let knee_vx = l0 * k.cos[0] * k.phid[0];
-    let fx = (c.face_stiffness_npm * (c.seat_x_max_m - knee.x) - c.face_damping_nspm * knee_vx).max(0.0);
+    let depth_x = c.seat_x_max_m - knee.x;
+    let mut push = c.face_stiffness_npm * depth_x;
+    // The frame behind the padding, only where the face is the block's nearest surface (a knee
+    // nearer the seat's top has not gone through the face; its horizontal push there would throw
+    // it forward). Skipped without a frame, so that engines ≤ 0.16 keep every bit.
+    if c.face_frame_stiffness_npm > 0.0 && depth_x <= c.height_m - knee.y {
+        push += c.face_frame_stiffness_npm * (depth_x - c.face_padding_m).max(0.0);
+    }
+    let fx = (push - c.face_damping_nspm * knee_vx).max(0.0);
     // ∂knee/∂φ_shank = L_shank (cos φ, −sin φ), and φ_shank = θ_ankle.
     Some((Vec4::new(l0 * k.cos[0] * fx, 0.0, 0.0, 0.0), fx))
 }

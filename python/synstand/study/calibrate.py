@@ -91,10 +91,11 @@ class Settings:
     #: With `two_stage`: parameter values of the body stage 1 searches on (stage 2 and every check
     #: run on the model as given), e.g. the chair face at the seat's stiffness, so that the first
     #: stage finds a rise on the feet before the face is hard (a continuation; docs/calibration.md
-    #: H38: engine 0.11's face, 10 kN/m and 300 N·s/m); empty = stage 1 on the model as given.
+    #: H38: engine 0.11's face, 10 kN/m and 300 N·s/m, no frame: H47); empty = stage 1 on the model as given.
     first_stage_changes: tuple[tuple[str, float], ...] = (
         ("chair.face_stiffness_npm", 10000.0),
         ("chair.face_damping_nspm", 300.0),
+        ("chair.face_frame_stiffness_npm", 0.0),
     )
     sigma0: float = 0.05
     gene_bound: float = 3.0

@@ -113,6 +113,8 @@ impl Model {
         f("chair.seat_x_max_m", &mut c.seat_x_max_m, "m", -3.0, 3.0);
         f("chair.face_stiffness_npm", &mut c.face_stiffness_npm, "N/m", 0.0, 1e7);
         f("chair.face_damping_nspm", &mut c.face_damping_nspm, "N*s/m", 0.0, 1e6);
+        f("chair.face_frame_stiffness_npm", &mut c.face_frame_stiffness_npm, "N/m", 0.0, 1e8);
+        f("chair.face_padding_m", &mut c.face_padding_m, "m", 0.0, 0.1);
         let ft = &mut self.foot;
         f("foot.heel_x_m", &mut ft.heel_x_m, "m", -0.5, 0.0);
         f("foot.toe_x_m", &mut ft.toe_x_m, "m", 0.0, 0.5);

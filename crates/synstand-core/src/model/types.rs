@@ -186,6 +186,17 @@ pub struct Chair {
     pub face_stiffness_npm: f64,
     #[serde(default = "default_face_damping_nspm")]
     pub face_damping_nspm: f64,
+    /// The chair's frame behind the face's padding (chair.rs `knee_contact`): a second spring
+    /// k_frame that a knee meets once it is `face_padding_m` inside the front face, where the
+    /// face is the block's nearest surface. Absent from a model file: 0, no frame (engines ≤ 0.16).
+    #[serde(default)]
+    pub face_frame_stiffness_npm: f64,
+    #[serde(default = "default_face_padding_m")]
+    pub face_padding_m: f64,
+}
+
+fn default_face_padding_m() -> f64 {
+    0.005
 }
 
 fn default_friction_transition_mps() -> f64 {
