@@ -268,6 +268,7 @@ fn front_face_push_against_a_hand_calculation_with_its_own_constants() {
     m.chair.damping_nspm = 1.0;
     m.chair.face_stiffness_npm = 50_000.0;
     m.chair.face_damping_nspm = 1_000.0;
+    m.chair.face_frame_stiffness_npm = 0.0;
     let chain = Chain::new(&m);
     let l = chain.length[0];
     let theta = (-0.13f64 / l).asin();
@@ -284,4 +285,45 @@ fn front_face_push_against_a_hand_calculation_with_its_own_constants() {
     // Moving out of the face faster than the spring pushes: no pull (F_x ≥ 0).
     let k_out = chain.kinematics(&q, &Vec4::new(10.0, 0.0, 0.0, 0.0));
     assert_eq!(synstand_core::chair::knee_contact_torques(&m.chair, &chain, &k_out).1, 0.0);
+}
+
+#[test]
+fn the_frame_behind_the_padding_against_a_hand_calculation() {
+    // chair.rs: beyond the padding p, where the face is the block's nearest surface, the frame's
+    // spring adds k_frame (x_edge − x_knee − p): F_x = k_f δ + k_frame (δ − p)⁺ − c_f ẋ_knee.
+    let mut m = Model::default();
+    m.chair.face_stiffness_npm = 50_000.0;
+    m.chair.face_damping_nspm = 1_000.0;
+    m.chair.face_frame_stiffness_npm = 2.0e6;
+    m.chair.face_padding_m = 0.005;
+    let chain = Chain::new(&m);
+    let l = chain.length[0];
+    let qd = Vec4::new(-0.5, 0.0, 0.0, 0.0);
+    // The knee `depth` behind the face (x_edge = −0.10 m), moving back.
+    let push = |m: &Model, depth: f64| {
+        let theta = ((-0.10 - depth) / l).asin();
+        let k = chain.kinematics(&Vec4::new(theta, 1.6, 1.0, 0.0), &qd);
+        let (tau, fx) = synstand_core::chair::knee_contact_torques(&m.chair, &chain, &k);
+        assert!((tau[0] - l * theta.cos() * fx).abs() < 1e-9 * fx.abs().max(1.0));
+        (fx, l * theta.cos() * -0.5, chain.ankle.y + l * theta.cos())
+    };
+    // 3 cm deep, 2.5 cm past the padding; the seat's top 13 cm above the knee.
+    let (fx, knee_vx, knee_y) = push(&m, 0.03);
+    assert!(m.chair.height_m - knee_y > 0.03, "the face is the nearest surface here");
+    let expect = 50_000.0 * 0.03 + 2.0e6 * 0.025 - 1_000.0 * knee_vx;
+    assert!((fx - expect).abs() < 1e-6 * expect, "F_x {fx} against {expect}");
+    assert!(fx > 50_000.0, "the frame carries most of it ({fx} N)");
+    // Inside the padding (4 mm) the frame plays no part: the face's law alone, to the bit.
+    let mut no_frame = m.clone();
+    no_frame.chair.face_frame_stiffness_npm = 0.0;
+    assert_eq!(push(&m, 0.004).0, push(&no_frame, 0.004).0);
+    assert!((push(&m, 0.004).0 - (50_000.0 * 0.004 - 1_000.0 * push(&m, 0.004).1)).abs() < 1e-6);
+    // A knee nearer the seat's top than the face (the seat 1 cm above it, 3 cm behind the face)
+    // has not gone through the face: no frame, however deep behind it.
+    let mut low_seat = m.clone();
+    low_seat.chair.height_m = knee_y + 0.01;
+    let mut low_seat_no_frame = low_seat.clone();
+    low_seat_no_frame.chair.face_frame_stiffness_npm = 0.0;
+    assert_eq!(push(&low_seat, 0.03).0, push(&low_seat_no_frame, 0.03).0);
+    assert!((push(&low_seat, 0.03).0 - (50_000.0 * 0.03 - 1_000.0 * knee_vx)).abs() < 1e-6);
 }
