@@ -67,3 +67,22 @@ def test_a_rise_off_the_shins_keeps_the_knee_out_of_the_chair() -> None:
     model = synstand.Model.default()
     o = synstand.simulate(model, onset_shifts_s={1: 0.17, 3: -0.05}, duration_s=3.0, record=False).outcome
     assert o.metrics["max_knee_chair_depth_m"] <= 0.01, o.metrics["max_knee_chair_depth_m"]
+
+
+def test_the_chair_frame_holds_the_rise_off_the_shins() -> None:
+    """The frame behind the face's padding (`chair.face_frame_stiffness_npm`, the `chair_frame`
+    variant's 3 MN/m; docs/results.md "A chair face with a frame") holds the knee of the gap above
+    within 1 cm, where the face alone lets it 1.36 cm deep; the knee does get past the padding
+    (the frame is what holds it)."""
+    shifts = {1: 0.17, 3: -0.05}
+    default = synstand.Model.default()
+    framed = default.replace({"chair.face_frame_stiffness_npm": 3e6})
+    padding = framed.get("chair.face_padding_m")
+    depth = {
+        name: synstand.simulate(m, onset_shifts_s=shifts, duration_s=3.0, record=False).outcome.metrics[
+            "max_knee_chair_depth_m"
+        ]
+        for name, m in (("face", default), ("frame", framed))
+    }
+    assert depth["face"] > 0.01, depth
+    assert padding < depth["frame"] <= 0.01, depth
