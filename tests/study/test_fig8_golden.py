@@ -118,6 +118,18 @@ GOLDEN_VARIANTS = {
             0.10: ("stood_up", "stabilisation", True),
         },
     ),
+    # docs/calibration.md H47 (not adopted): the chair's frame behind the face's padding, and the
+    # rule's step 10 on that body (seed 0; its best search was seed 1's)
+    "chair_frame": (
+        ("synergy.4.amplitude", 0.04919208547846084),
+        {
+            -0.10: ("stood_up", "momentum", True),
+            -0.05: ("stood_up", "momentum", True),
+            0.0: ("stood_up", "momentum", True),
+            0.05: ("fell_forward", "none", False),
+            0.10: ("fell_forward", "none", False),
+        },
+    ),
     # docs/calibration.md H14 (not adopted): static friction on the seat; the strategy changes
     # along δ3 (momentum below −56.4 ms), and every one of the five stands and stays up
     "static_seat": (

@@ -8,7 +8,7 @@ use crate::model::Model;
 /// The repository's default model and its data files, embedded at build time so that the
 /// core needs no files at run time.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("../../assets/default.toml");
-const EMBEDDED_FILES: [(&str, &str); 28] = [
+const EMBEDDED_FILES: [(&str, &str); 30] = [
     ("default.toml", DEFAULT_MODEL_TOML),
     ("nominal_synergies.toml", include_str!("../../assets/nominal_synergies.toml")),
     ("reference_motion.csv", include_str!("../../assets/reference_motion.csv")),
@@ -34,6 +34,8 @@ const EMBEDDED_FILES: [(&str, &str); 28] = [
     ("srs_blind_synergies.toml", include_str!("../../assets/srs_blind_synergies.toml")),
     ("role_edit.toml", include_str!("../../assets/role_edit.toml")),
     ("role_edit_synergies.toml", include_str!("../../assets/role_edit_synergies.toml")),
+    ("chair_frame.toml", include_str!("../../assets/chair_frame.toml")),
+    ("chair_frame_synergies.toml", include_str!("../../assets/chair_frame_synergies.toml")),
     ("own_posture_synergies.toml", include_str!("../../assets/own_posture_synergies.toml")),
     // The reference subject's extracted set: the start set of `synstand ensemble --rederive`.
     ("extracted_synergies.toml", include_str!("../../assets/extracted_synergies.toml")),
@@ -51,7 +53,7 @@ pub fn embedded_text(name: &str) -> Result<&'static str> {
 }
 
 /// Named variants of the default model shipped with the core (models/<name>.toml).
-pub const VARIANTS: [&str; 12] = [
+pub const VARIANTS: [&str; 13] = [
     "reference_impedance",
     "paper_literal",
     "own_posture",
@@ -64,6 +66,7 @@ pub const VARIANTS: [&str; 12] = [
     "soft_face",
     "srs_blind",
     "role_edit",
+    "chair_frame",
 ];
 
 pub(super) fn embedded(name: &str) -> Result<Vec<u8>> {
