@@ -52,6 +52,10 @@ pub fn chair_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, Vec2) {
 /// spring–damper like the seat's, horizontal only, with the face's own k_f and c_f
 /// (`chair.face_stiffness_npm`, `chair.face_damping_nspm`):
 /// F_x = max(0, k_f (x_edge − x_knee) − c_f ẋ_knee) while the knee is inside the chair's block.
+/// With a frame behind the padding (`chair.face_frame_stiffness_npm` k_frame > 0, padding p =
+/// `chair.face_padding_m`; our addition, docs/model.md §2 and docs/calibration.md H47) a bilinear
+/// spring where the face is the block's nearest surface: F_x = max(0, k_f δ + k_frame (δ − p)⁺ −
+/// c_f ẋ_knee), δ = x_edge − x_knee.
 /// Returns (joint torques, F_x).
 #[inline(always)]
 pub fn knee_contact_torques(c: &Chair, chain: &Chain, k: &Kinematics) -> (Vec4, f64) {
