@@ -76,7 +76,7 @@ bench-calibrate: setup
 	$(BIN)/python benchmarks/bench_calibrate.py
 
 ## Issue 8's subject-seed check: the reference subject at seeds 1–5, each extracted and calibrated
-## by the rule, and the paper's pattern of each (engine 0.11, two stages of three searches each: ≈ 20–30 min per seed on 2 cores; resumable).
+## by the rule, and the paper's pattern of each (two stages of three searches each: ≈ 20–30 min per seed on 2 cores on engine 0.11, ≈ 1–1.5 h since engine 0.14, whose step 10 takes 64–76 min; resumable).
 seeds: setup
 	$(BIN)/python -m tools.calibration.seeds --out out/seeds
 
