@@ -258,17 +258,24 @@ fn a_hip_back_in_the_seat_from_behind_ends_the_run() {
     assert!(depth.iter().cloned().fold(0.0, f64::max) > 0.3);
 }
 
+/// The default model with the front face of the hand calculations below: k_f = 50 kN/m,
+/// c_f = 1,000 N·s/m, and a frame of `frame_npm` behind the padding (0 = none).
+fn face_model(frame_npm: f64) -> Model {
+    let mut m = Model::default();
+    m.chair.face_stiffness_npm = 50_000.0;
+    m.chair.face_damping_nspm = 1_000.0;
+    m.chair.face_frame_stiffness_npm = frame_npm;
+    m
+}
+
 #[test]
 fn front_face_push_against_a_hand_calculation_with_its_own_constants() {
     // The knee 3 cm behind the face (x_edge = −0.10 m), below the seat, moving back at
     // L cos θ θ̇: F_x = k_f (x_edge − x_knee) − c_f ẋ_knee, τ_ankle = L cos θ F_x (chair.rs);
     // the seat's own k and c play no part.
-    let mut m = Model::default();
+    let mut m = face_model(0.0);
     m.chair.stiffness_npm = 1.0;
     m.chair.damping_nspm = 1.0;
-    m.chair.face_stiffness_npm = 50_000.0;
-    m.chair.face_damping_nspm = 1_000.0;
-    m.chair.face_frame_stiffness_npm = 0.0;
     let chain = Chain::new(&m);
     let l = chain.length[0];
     let theta = (-0.13f64 / l).asin();
@@ -291,10 +298,7 @@ fn front_face_push_against_a_hand_calculation_with_its_own_constants() {
 fn the_frame_behind_the_padding_against_a_hand_calculation() {
     // chair.rs: beyond the padding p, where the face is the block's nearest surface, the frame's
     // spring adds k_frame (x_edge − x_knee − p): F_x = k_f δ + k_frame (δ − p)⁺ − c_f ẋ_knee.
-    let mut m = Model::default();
-    m.chair.face_stiffness_npm = 50_000.0;
-    m.chair.face_damping_nspm = 1_000.0;
-    m.chair.face_frame_stiffness_npm = 2.0e6;
+    let mut m = face_model(2.0e6);
     m.chair.face_padding_m = 0.005;
     let chain = Chain::new(&m);
     let l = chain.length[0];
@@ -316,14 +320,16 @@ fn the_frame_behind_the_padding_against_a_hand_calculation() {
     // Inside the padding (4 mm) the frame plays no part: the face's law alone, to the bit.
     let mut no_frame = m.clone();
     no_frame.chair.face_frame_stiffness_npm = 0.0;
-    assert_eq!(push(&m, 0.004).0, push(&no_frame, 0.004).0);
-    assert!((push(&m, 0.004).0 - (50_000.0 * 0.004 - 1_000.0 * push(&m, 0.004).1)).abs() < 1e-6);
+    let (fx_padding, vx_padding, _) = push(&m, 0.004);
+    assert_eq!(fx_padding, push(&no_frame, 0.004).0);
+    assert!((fx_padding - (50_000.0 * 0.004 - 1_000.0 * vx_padding)).abs() < 1e-6);
     // A knee nearer the seat's top than the face (the seat 1 cm above it, 3 cm behind the face)
     // has not gone through the face: no frame, however deep behind it.
     let mut low_seat = m.clone();
     low_seat.chair.height_m = knee_y + 0.01;
     let mut low_seat_no_frame = low_seat.clone();
     low_seat_no_frame.chair.face_frame_stiffness_npm = 0.0;
-    assert_eq!(push(&low_seat, 0.03).0, push(&low_seat_no_frame, 0.03).0);
-    assert!((push(&low_seat, 0.03).0 - (50_000.0 * 0.03 - 1_000.0 * knee_vx)).abs() < 1e-6);
+    let fx_low_seat = push(&low_seat, 0.03).0;
+    assert_eq!(fx_low_seat, push(&low_seat_no_frame, 0.03).0);
+    assert!((fx_low_seat - (50_000.0 * 0.03 - 1_000.0 * knee_vx)).abs() < 1e-6);
 }
