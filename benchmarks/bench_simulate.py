@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 import synstand
+from synstand import _core
 
 DURATION_S = 3.0
 DT_S = 1e-3
@@ -193,8 +194,9 @@ def main() -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"3 s simulation at 1 ms (3000 RK4 steps), {args.repeats} runs each, median wall and CPU time")
     print(
-        f"synstand {synstand.__version__} (engine {synstand.ENGINE_VERSION}), mujoco {mujoco.__version__}, "
-        f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} CPUs"
+        f"synstand {synstand.__version__} (engine {synstand.ENGINE_VERSION}, {_core.ENGINE_ISA} build), "
+        f"mujoco {mujoco.__version__}, python {platform.python_version()}, {platform.machine()}, "
+        f"{os.cpu_count()} CPUs"
     )
     print(f"CPU: {cpu_model()}")
     print(f"default model outcome: {outcome.label} / {outcome.strategy}")
@@ -259,6 +261,7 @@ def main() -> int:
                     "repeats": args.repeats,
                     "mujoco_version": mujoco.__version__,
                     "synstand_engine_version": synstand.ENGINE_VERSION,
+                    "synstand_engine_isa": _core.ENGINE_ISA,
                     "cpu_count": os.cpu_count(),
                     "same_skeleton_max_dq_rad": max_dq,
                     "results": results,

@@ -86,8 +86,8 @@ def main() -> None:
     a = ap.parse_args()
 
     print(
-        f"synstand {synstand.__version__}, engine {_core.ENGINE_VERSION}, {os.cpu_count()} "
-        f"CPUs, load average {os.getloadavg()}"
+        f"synstand {synstand.__version__}, engine {_core.ENGINE_VERSION} ({_core.ENGINE_ISA} build), "
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()}"
     )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

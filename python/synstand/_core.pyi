@@ -22,6 +22,7 @@ __all__ = [
     "STOP_REASONS",
     "SynstandError",
     "ENGINE_VERSION",
+    "ENGINE_ISA",
     "JOINT_NAMES",
     "MUSCLE_NAMES",
     "SEGMENT_NAMES",
@@ -36,6 +37,7 @@ __all__ = [
 ]
 
 ENGINE_VERSION: str
+ENGINE_ISA: str
 JOINT_NAMES: list[str]
 MUSCLE_NAMES: list[str]
 SEGMENT_NAMES: list[str]

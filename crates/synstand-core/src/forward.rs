@@ -14,6 +14,7 @@ use crate::reference;
 use crate::skeletal::{solve_spd4, Chain, Kinematics, Vec2, Vec4};
 use crate::stance::{StanceCommand, StanceDesign};
 use crate::synergy::activations;
+use crate::Isa;
 use nalgebra::SVector;
 
 /// ODE state: θ (0..4), θ̇ (4..8), ∫Δq (8..12), filtered Δq̇ (12..16), θ_slow (16..20),
@@ -112,13 +113,20 @@ pub struct Outputs {
 
 /// dx/dt at (t, x). Returns None if the mass matrix is not positive definite (a non-finite state).
 ///
-/// Runs the AVX2 build of the same code where the CPU has AVX2 (the muscle and resistance
-/// loops then take four lanes per instruction). Both builds give bitwise the same result:
-/// the code uses no fused multiply-add (Rust never contracts a·b + c) and every other
-/// operation (add, mul, div, sqrt, bit operations) is correctly rounded in both
-/// (`derivative_portable` is the baseline build, for the test of that).
+/// Runs the widest build of the same code the CPU has (`Isa::best`: AVX-512, AVX2 or the
+/// portable one; the muscle and resistance loops then take eight or four lanes per
+/// instruction). Every build gives bitwise the same result: the code uses no fused
+/// multiply-add (Rust never contracts a·b + c) and every other operation (add, mul, div, sqrt,
+/// bit operations) is correctly rounded in each (`derivative_on` picks a build, for the test
+/// of that).
 pub fn derivative(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
-    dispatch(e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
+    dispatch(Isa::best(), e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
+}
+
+/// `derivative` in the build `isa`, or the portable one where this CPU lacks it.
+pub fn derivative_on(isa: Isa, e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
+    let isa = if isa.is_available() { isa } else { Isa::Portable };
+    dispatch(isa, e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
 }
 
 /// Whether the time-only inputs (θ̂(t), θ̂̇(t), the synergy drive at t) are computed, or taken
@@ -140,15 +148,29 @@ pub enum Fill {
     TimeInputsOnly,
 }
 
-/// `derivative` with the choice of `TimeInputs` and `Fill`.
+/// `derivative` in the build `isa` with the choice of `TimeInputs` and `Fill`. The caller
+/// guarantees that this CPU runs `isa` (`Isa::is_available`; `Isa::best` always is).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn dispatch(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outputs, time: TimeInputs, fill: Fill) -> Option<State> {
-    #[cfg(target_arch = "x86_64")]
-    if crate::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { derivative_avx2(e, ctl, t, x, out, time, fill) };
+pub(crate) fn dispatch(
+    isa: Isa,
+    e: &Engine,
+    ctl: &Control,
+    t: f64,
+    x: &State,
+    out: &mut Outputs,
+    time: TimeInputs,
+    fill: Fill,
+) -> Option<State> {
+    match isa {
+        // SAFETY: the caller checked that the CPU supports the build (see above).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { derivative_avx512(e, ctl, t, x, out, time, fill) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { derivative_avx2(e, ctl, t, x, out, time, fill) },
+        _ => derivative_body(e, ctl, t, x, out, time, fill),
     }
-    derivative_body(e, ctl, t, x, out, time, fill)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -158,10 +180,25 @@ unsafe fn derivative_avx2(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mu
     derivative_body(e, ctl, t, x, out, time, fill)
 }
 
-/// The baseline (no AVX2) build of `derivative` (only its four-lane sin/cos still takes AVX2
-/// where present: `fasttrig::sin_cos4`, tested bitwise against the scalar form on its own).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+#[inline]
+unsafe fn derivative_avx512(
+    e: &Engine,
+    ctl: &Control,
+    t: f64,
+    x: &State,
+    out: &mut Outputs,
+    time: TimeInputs,
+    fill: Fill,
+) -> Option<State> {
+    derivative_body(e, ctl, t, x, out, time, fill)
+}
+
+/// The baseline build of `derivative` (only its four-lane sin/cos still takes AVX2 where
+/// present: `fasttrig::sin_cos4`, tested bitwise against the scalar form on its own).
 pub fn derivative_portable(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
-    derivative_body(e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
+    derivative_on(Isa::Portable, e, ctl, t, x, out)
 }
 
 /// The paper's delayed PID, eqs. (13)–(14), on the error λ ago (or now, with no delay).

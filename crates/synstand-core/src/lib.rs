@@ -52,3 +52,67 @@ pub(crate) fn has_avx2() -> bool {
     static AVX2: OnceLock<bool> = OnceLock::new();
     *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2"))
 }
+
+/// The instruction sets the run loop and the derivative are built for, chosen at run time
+/// (`Isa::best`). Every build performs the same correctly rounded operations in the same order
+/// (no FMA: Rust never contracts a product and a sum), only in wider vectors, so each gives
+/// bitwise the portable build's results (tested for every build the CPU has).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// Baseline x86-64 (SSE2) or whatever the target has by default.
+    Portable,
+    /// AVX2 (256-bit vectors).
+    Avx2,
+    /// AVX-512 F, VL, DQ and BW (512-bit vectors; AVX2 included).
+    Avx512,
+}
+
+impl Isa {
+    /// The widest build this CPU runs.
+    pub fn best() -> Isa {
+        if Isa::Avx512.is_available() {
+            Isa::Avx512
+        } else if Isa::Avx2.is_available() {
+            Isa::Avx2
+        } else {
+            Isa::Portable
+        }
+    }
+
+    /// Every build this CPU runs, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        [Isa::Portable, Isa::Avx2, Isa::Avx512].into_iter().filter(|isa| isa.is_available()).collect()
+    }
+
+    /// Whether this CPU runs the build (the CPU's features are read once).
+    pub fn is_available(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => has_avx2(),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                use std::sync::OnceLock;
+                static AVX512: OnceLock<bool> = OnceLock::new();
+                *AVX512.get_or_init(|| {
+                    has_avx2()
+                        && std::is_x86_feature_detected!("avx512f")
+                        && std::is_x86_feature_detected!("avx512vl")
+                        && std::is_x86_feature_detected!("avx512dq")
+                        && std::is_x86_feature_detected!("avx512bw")
+                })
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The build's name, as benchmarks print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+}

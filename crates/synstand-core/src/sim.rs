@@ -12,6 +12,7 @@ use crate::reference;
 use crate::skeletal::{Vec2, Vec4};
 use crate::stance::StanceMemory;
 use crate::synergy;
+use crate::Isa;
 
 /// Recorded trajectory, row-major columns (one row per accepted step, plus the final state).
 #[derive(Debug, Clone, Default)]
@@ -178,21 +179,37 @@ fn inputs_constant_from(m: &Model, reference_end_s: f64) -> f64 {
 
 /// Run the model for `duration_s` (the model's `simulation.duration_s` if None).
 ///
-/// The whole loop runs as an AVX2 build where the CPU has it (the RK4 state arithmetic then
-/// vectorises too); bitwise the same as the portable build, as for `forward::derivative`.
+/// The whole loop runs in the widest build the CPU has (`Isa::best`: AVX-512 or AVX2; the RK4
+/// state arithmetic then vectorises too); bitwise the same as the portable build, as for
+/// `forward::derivative`.
 pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
-    #[cfg(target_arch = "x86_64")]
-    if crate::has_avx2() {
-        // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { simulate_avx2(e, duration_s, record) };
+    simulate_on(Isa::best(), e, duration_s, record)
+}
+
+/// `simulate` in the build `isa` (loop and derivative), or the portable one where this CPU
+/// lacks it: for the test that every build gives the same bits, and for benchmarks.
+pub fn simulate_on(isa: Isa, e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
+    match isa {
+        // SAFETY: the CPU supports the build (checked here).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if isa.is_available() => unsafe { simulate_avx512(e, duration_s, record) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if isa.is_available() => unsafe { simulate_avx2(e, duration_s, record) },
+        _ => simulate_body(Isa::Portable, e, duration_s, record),
     }
-    simulate_body(e, duration_s, record)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn simulate_avx2(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
-    simulate_body(e, duration_s, record)
+    simulate_body(Isa::Avx2, e, duration_s, record)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+unsafe fn simulate_avx512(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
+    simulate_body(Isa::Avx512, e, duration_s, record)
 }
 
 /// Push the error x̂ − x at t into the delay line; x̂(t) taken from `known` when it holds the time
@@ -249,7 +266,7 @@ fn observe(e: &Engine, reference_end_s: f64, t: f64, x: &State, o: &Outputs, tra
 }
 
 #[inline(always)]
-fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
+fn simulate_body(isa: Isa, e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
     let m = &e.model;
     let h = m.simulation.dt_s;
     let duration = duration_s.unwrap_or(m.simulation.duration_s);
@@ -296,7 +313,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
         }
         if n == steps {
             // The final state: evaluate once more for its outputs.
-            if dispatch(e, &ctl, t, &x, &mut out, TimeInputs::ReuseAtSameTime, Fill::All).is_some() {
+            if dispatch(isa, e, &ctl, t, &x, &mut out, TimeInputs::ReuseAtSameTime, Fill::All).is_some() {
                 observe(e, reference_end_s, t, &x, &out, &mut tracker, &mut traj);
             } else {
                 tracker.mark_diverged();
@@ -312,7 +329,7 @@ fn simulate_body(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult
                 1 | 2 => (&mut mid, Fill::TimeInputsOnly),
                 _ => (&mut end, Fill::TimeInputsOnly),
             };
-            dispatch(e, &ctl, ts, xs, o, TimeInputs::ReuseAtSameTime, fill)
+            dispatch(isa, e, &ctl, ts, xs, o, TimeInputs::ReuseAtSameTime, fill)
         });
         match next {
             Some(xn) => {

@@ -647,6 +647,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // The hierarchy's base under its old name (`_core.SynstandError`, same class as synstand's).
     m.add("SynstandError", m.py().import("synstand.errors")?.getattr("SynstandError")?)?;
     m.add("ENGINE_VERSION", synstand_core::ENGINE_VERSION)?;
+    // The build of the run loop this CPU runs (bitwise the same results in each: lib.rs `Isa`).
+    m.add("ENGINE_ISA", synstand_core::Isa::best().name())?;
     m.add("JOINT_NAMES", JOINT_NAMES.to_vec())?;
     m.add("MUSCLE_NAMES", MUSCLE_NAMES.to_vec())?;
     m.add("SEGMENT_NAMES", SEGMENT_NAMES.to_vec())?;

@@ -79,13 +79,15 @@ fn simulations_are_deterministic() {
 }
 
 #[test]
-fn avx2_and_portable_builds_of_the_derivative_are_bitwise_equal() {
-    // `derivative` runs the AVX2 build where the CPU has it; the portable build must give the
-    // same bits (no FMA, correctly rounded operations only), else results would depend on
-    // the machine. States from a default run plus random ones far from it (limits, chair).
-    use synstand_core::forward::{derivative, derivative_portable, Outputs, State};
+fn every_build_of_the_derivative_gives_the_portable_bits() {
+    // `derivative` runs the widest build the CPU has (AVX-512, AVX2); each build must give the
+    // portable build's bits (no FMA, correctly rounded operations only), else results would
+    // depend on the machine. States from a default run plus random ones far from it (limits,
+    // chair), in every build this CPU runs.
+    use synstand_core::forward::{derivative_on, derivative_portable, Outputs, State};
     use synstand_core::postural::DelayLine;
     use synstand_core::sim::initial_state;
+    use synstand_core::Isa;
     let e = Engine::new(Model::default());
     let run = simulate(&e, Some(1.5), true).trajectory.unwrap();
     let mut delay = DelayLine::new(0.0, e.model.simulation.dt_s, run.len());
@@ -115,19 +117,51 @@ fn avx2_and_portable_builds_of_the_derivative_are_bitwise_equal() {
                 }
             }
             let t = run.t[i];
-            let (a, b) = (derivative(&e, &ctl, t, &y, &mut o1), derivative_portable(&e, &ctl, t, &y, &mut o2));
-            match (a, b) {
-                (Some(a), Some(b)) => {
-                    for (u, v) in a.iter().zip(b.iter()) {
-                        assert_eq!(u.to_bits(), v.to_bits(), "t = {t}, state {y:?}");
+            let b = derivative_portable(&e, &ctl, t, &y, &mut o2);
+            for isa in Isa::available() {
+                match (derivative_on(isa, &e, &ctl, t, &y, &mut o1), b) {
+                    (Some(a), Some(b)) => {
+                        for (u, v) in a.iter().zip(b.iter()) {
+                            assert_eq!(u.to_bits(), v.to_bits(), "{isa:?}: t = {t}, state {y:?}");
+                        }
+                        assert_eq!(o1.torque_muscle, o2.torque_muscle, "{isa:?}");
+                        compared += 1;
                     }
-                    assert_eq!(o1.torque_muscle, o2.torque_muscle);
-                    compared += 1;
+                    (None, None) => {}
+                    _ => panic!("the {isa:?} and portable builds disagree on validity at t = {t}"),
                 }
-                (None, None) => {}
-                _ => panic!("the builds disagree on validity at t = {t}"),
             }
         }
     }
     assert!(compared > 500, "{compared}");
+}
+
+/// A whole run (the loop, the stance stage's internal model, the outcome) in every build this
+/// CPU runs gives the portable build's bits in every recorded column and outcome metric: the
+/// default model through a rise, stance engagement and quiet stance, and a push variant.
+#[test]
+fn every_build_of_a_whole_run_gives_the_portable_bits() {
+    use synstand_core::sim::simulate_on;
+    use synstand_core::Isa;
+    let mut pushed = Model::default();
+    pushed.perturbation.force_x_n = 60.0;
+    pushed.perturbation.start_s = 2.5;
+    for (name, model) in [("default", Model::default()), ("pushed", pushed)] {
+        let e = Engine::new(model);
+        let portable = simulate_on(Isa::Portable, &e, Some(3.0), true);
+        let reference = portable.trajectory.as_ref().unwrap();
+        assert!(portable.outcome.metric("stance_engaged_time_s").is_some_and(|t| t < 2.5), "{name}: the run reaches quiet stance");
+        for isa in Isa::available() {
+            let run = simulate_on(isa, &e, Some(3.0), true);
+            for (k, (a, b)) in run.trajectory.as_ref().unwrap().columns().iter().zip(reference.columns()).enumerate() {
+                assert_eq!(a.len(), b.len(), "{name}, {isa:?}: column {k}");
+                assert!(a.iter().zip(b.iter()).all(|(u, v)| u.to_bits() == v.to_bits()), "{name}, {isa:?}: column {k} differs");
+            }
+            for (u, v) in run.outcome.metrics.iter().zip(portable.outcome.metrics.iter()) {
+                assert_eq!(u.to_bits(), v.to_bits(), "{name}, {isa:?}: outcome metrics");
+            }
+        }
+    }
+    assert_eq!(Isa::available().first(), Some(&Isa::Portable));
+    assert!(Isa::best().is_available());
 }
