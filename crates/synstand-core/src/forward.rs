@@ -125,8 +125,7 @@ pub fn derivative(e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Output
 
 /// `derivative` in the build `isa`, or the portable one where this CPU lacks it.
 pub fn derivative_on(isa: Isa, e: &Engine, ctl: &Control, t: f64, x: &State, out: &mut Outputs) -> Option<State> {
-    let isa = if isa.is_available() { isa } else { Isa::Portable };
-    dispatch(isa, e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
+    dispatch(isa.or_portable(), e, ctl, t, x, out, TimeInputs::Compute, Fill::All)
 }
 
 /// Whether the time-only inputs (θ̂(t), θ̂̇(t), the synergy drive at t) are computed, or taken

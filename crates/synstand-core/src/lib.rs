@@ -107,6 +107,16 @@ impl Isa {
         }
     }
 
+    /// This build where the CPU runs it, else the portable one (what `simulate_on` and
+    /// `derivative_on` run).
+    pub fn or_portable(self) -> Isa {
+        if self.is_available() {
+            self
+        } else {
+            Isa::Portable
+        }
+    }
+
     /// The build's name, as benchmarks print it.
     pub fn name(self) -> &'static str {
         match self {

@@ -189,13 +189,13 @@ pub fn simulate(e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult 
 /// `simulate` in the build `isa` (loop and derivative), or the portable one where this CPU
 /// lacks it: for the test that every build gives the same bits, and for benchmarks.
 pub fn simulate_on(isa: Isa, e: &Engine, duration_s: Option<f64>, record: bool) -> SimResult {
-    match isa {
-        // SAFETY: the CPU supports the build (checked here).
+    match isa.or_portable() {
+        // SAFETY: the CPU supports the build (`or_portable` checked it).
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if isa.is_available() => unsafe { simulate_avx512(e, duration_s, record) },
+        Isa::Avx512 => unsafe { simulate_avx512(e, duration_s, record) },
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if isa.is_available() => unsafe { simulate_avx2(e, duration_s, record) },
+        Isa::Avx2 => unsafe { simulate_avx2(e, duration_s, record) },
         _ => simulate_body(Isa::Portable, e, duration_s, record),
     }
 }
